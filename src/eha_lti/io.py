@@ -1,0 +1,45 @@
+"""Output files written whole or not at all."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["write_atomic", "write_atomic_with"]
+
+
+def write_atomic(path: Path | str, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file renamed into place.
+
+    Raises
+    ------
+    ValueError
+        The folder does not exist or cannot be written.
+    """
+    write_atomic_with(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+
+def write_atomic_with(path: Path | str, writer: Callable[[str], object]) -> None:
+    """Call ``writer(tmp_path)`` and rename the finished file onto ``path``.
+
+    If ``writer`` raises, the temporary file is removed and ``path`` is untouched, so an
+    output file appears whole or not at all.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    except OSError as err:
+        raise ValueError(f"cannot write {str(path)!r}: {err.strerror}") from err
+    os.close(fd)
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,360 @@
+"""The parameter object of the actuator: every value of Tables 1 and 2 of [1], in SI units.
+
+One frozen dataclass, :class:`EHAParameters`, holds the physical and controller
+parameters and the reading variants of the paper's ambiguous equations.  Each
+field records its unit, the paper's symbol and its source in the dataclass field
+metadata (``dataclasses.fields(EHAParameters)[i].metadata``).  Values are
+validated at construction; variants are made with :func:`dataclasses.replace`.
+
+References
+----------
+.. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic
+   (EHA) actuation systems", Proc. ASME Dynamic Systems and Control Conference,
+   DSCC2009-2586, Hollywood CA, 2009.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "EHAParameters",
+    "GINNER_READINGS",
+    "COMPLIANCE_READINGS",
+    "INNER_SIGNS",
+    "field_info",
+    "readings_summary",
+]
+
+GINNER_READINGS = ("printed", "pi", "gain")
+COMPLIANCE_READINGS = ("printed", "chambers")
+INNER_SIGNS = (1, -1)
+
+# Kinds of numeric constraint checked at construction.
+_POSITIVE = "positive"  # finite and > 0
+_NONNEG = "nonnegative"  # finite and >= 0
+_FINITE = "finite"  # any finite real
+
+
+def _p(default: float, unit: str, symbol: str, source: str, kind: str, doc: str) -> Any:
+    """A numeric field with its metadata (unit, symbol, source, constraint, description)."""
+    return field(
+        default=default,
+        metadata={"unit": unit, "symbol": symbol, "source": source, "kind": kind, "doc": doc},
+    )
+
+
+def _v(default: Any, allowed: tuple, source: str, doc: str) -> Any:
+    """A reading-variant field with its allowed values."""
+    return field(
+        default=default,
+        metadata={
+            "unit": "-",
+            "symbol": "-",
+            "source": source,
+            "kind": "choice",
+            "allowed": allowed,
+            "doc": doc,
+        },
+    )
+
+
+T1 = "Table 1"
+T2 = "Table 2"
+ASSUMED = "assumed: not in the paper"
+
+
+@dataclass(frozen=True)
+class EHAParameters:
+    """Physical and controller parameters of the actuator of [1], SI units.
+
+    Every field's unit, paper symbol and source are in its metadata; see
+    :func:`field_info`.  Defaults are the paper's Table 1 and Table 2, the
+    Chinniah friction coefficients of Eqs. (1)-(3), and values labelled
+    ``"assumed: not in the paper"`` where the paper gives none (the backlash
+    half-width ``b``).
+
+    Parameters
+    ----------
+    B : float
+        Load viscous damping [N·s/m] (Table 1).
+    M : float
+        Load mass [kg] (Table 1).
+    A : float
+        Piston area [m²] (Table 1).
+    V0 : float
+        Chamber volume at mid-stroke [m³] (Table 1; ``V0 = A·x0``).  Used as the
+        line volume per side in the time-domain model with ``compliance="printed"``.
+    x0 : float
+        Half stroke, piston position of mid-stroke [m] (Table 1).
+    L : float
+        Actuator (cylinder) leakage coefficient [m³/(s·Pa)] (Table 1).
+    beta_e : float
+        Effective bulk modulus of the oil [Pa] (Table 1).
+    xi : float
+        Pump cross-port leakage coefficient [m³/(s·Pa)] (Table 1).
+    Dp : float
+        Pump volumetric displacement [m³/rad] (Table 1).
+    Ppipe : float
+        Pipe (case-drain) pressure [Pa] (Table 1; a disturbance input of the linear model).
+    Rc, Lc : float
+        Motor armature resistance [Ω] and inductance [H] (Table 1).
+    Kc : float
+        Motor torque constant [N·m/A] (Table 1).
+    Kw : float
+        Motor back-emf constant Kω [V·s/rad] (Table 1).
+    Kpvisc, Kfric : float
+        Pump viscous and motor friction coefficients [N·m·s/rad] (Table 1).
+    Jpm : float
+        Inertia of motor and pump [kg·m²] (Table 1).
+    TDB : float
+        Motor dead-band (Coulomb) torque [N·m] (Table 1).
+    Kp, KI : float
+        Motor-speed PI gains, Eq. (26) [V·s/rad], [V/rad] (Table 2).
+    KposConv, KposMIL : float
+        Position P gains, Eq. (27), conventional and multiple-inner-loop [(rad/s)/m] (Table 2).
+    Kinner : float
+        Ginner gain, Eq. (25) [-] (Table 2).
+    Pinner : float
+        Ginner integral coefficient, Eq. (25) [1/s] (Table 2).
+    KB : float
+        Load-velocity feedback gain [rad/m] (Table 2).
+    a1, a2, a3 : float
+        Chinniah load-friction coefficients, Eqs. (1)-(3):
+        ``F = sign(xdot)(a1 xdot² + a3) + a2 xdot`` [N·s²/m², N·s/m, N].
+    b : float
+        Backlash half-width between motor angle θm and pump angle θp [rad]
+        (assumed: not in the paper; total free play is ``2 b``).
+    ginner : {"printed", "pi", "gain"}
+        Reading of Eq. (25): ``(Pinner - Kinner s)/s`` as printed (default),
+        ``Kinner + Pinner/s``, or ``Kinner`` alone (what Eq. (24) suggests).
+    inner_sign : {1, -1}
+        Sign with which ``Ginner·(ωm - (A/Dp)ẋ)`` enters ωd; +1 is the paper's
+        positive feedback (default).
+    compliance : {"printed", "chambers"}
+        Compliance term of Eq. (12): ``x0/βe`` as printed (default) or ``x0/(2βe)``,
+        the chamber compliance of Eqs. (5)-(6) alone.
+    B_time_domain : bool
+        Whether the viscous damping B acts in the time-domain model in addition to
+        the Chinniah friction (default True; READING.md variant).
+    """
+
+    # --- Table 1: physical parameters -----------------------------------------------------
+    B: float = _p(2000.0, "N·s/m", "B", T1, _POSITIVE, "load viscous damping")
+    M: float = _p(20.0, "kg", "M", T1, _POSITIVE, "load mass")
+    A: float = _p(5.05e-4, "m²", "A", T1, _POSITIVE, "piston area")
+    V0: float = _p(6.85e-5, "m³", "V0", T1, _POSITIVE, "chamber volume at mid-stroke")
+    x0: float = _p(0.1356, "m", "x0", T1, _POSITIVE, "half stroke (mid-stroke position)")
+    L: float = _p(5e-13, "m³/(s·Pa)", "L", T1, _NONNEG, "actuator leakage coefficient")
+    beta_e: float = _p(2.1e8, "Pa", "βe", T1, _POSITIVE, "effective bulk modulus")
+    xi: float = _p(2.5e-13, "m³/(s·Pa)", "ξ", T1, _NONNEG, "pump cross-port leakage")
+    Dp: float = _p(1.7e-7, "m³/rad", "Dp", T1, _POSITIVE, "pump displacement")
+    Ppipe: float = _p(0.0, "Pa", "Ppipe", T1, _FINITE, "pipe pressure")
+    Rc: float = _p(0.5, "Ω", "Rc", T1, _POSITIVE, "armature resistance")
+    Lc: float = _p(0.004, "H", "Lc", T1, _POSITIVE, "armature inductance")
+    Kc: float = _p(1.0, "N·m/A", "Kc", T1, _POSITIVE, "motor torque constant")
+    Kw: float = _p(0.6, "V·s/rad", "Kω", T1, _NONNEG, "back-emf constant")
+    Kpvisc: float = _p(2e-4, "N·m·s/rad", "Kpvisc", T1, _NONNEG, "pump viscous coefficient")
+    Kfric: float = _p(2e-4, "N·m·s/rad", "Kfric", T1, _NONNEG, "motor friction coefficient")
+    Jpm: float = _p(1.6e-3, "kg·m²", "Jpm", T1, _POSITIVE, "motor + pump inertia")
+    TDB: float = _p(0.001, "N·m", "TDB", T1, _NONNEG, "motor dead-band torque")
+    # --- Table 2: controller parameters ---------------------------------------------------
+    Kp: float = _p(41.87, "V·s/rad", "Kp", T2, _NONNEG, "speed PI proportional gain")
+    KI: float = _p(100.488, "V/rad", "KI", T2, _NONNEG, "speed PI integral gain")
+    KposConv: float = _p(7.5e4, "(rad/s)/m", "KposConv", T2, _NONNEG, "conventional P gain")
+    KposMIL: float = _p(2.3e5, "(rad/s)/m", "KposMIL", T2, _NONNEG, "MIL position P gain")
+    Kinner: float = _p(0.9, "-", "Kinner", T2, _NONNEG, "Ginner gain")
+    Pinner: float = _p(100.0, "1/s", "Pinner", T2, _NONNEG, "Ginner integral coefficient")
+    KB: float = _p(2500.0, "rad/m", "KB", T2, _NONNEG, "load-velocity feedback gain")
+    # --- Eqs. (1)-(3): Chinniah load friction -----------------------------------------------
+    a1: float = _p(2.1e4, "N·s²/m²", "a1", "Eqs. (1)-(3)", _NONNEG, "quadratic friction")
+    a2: float = _p(-1450.0, "N·s/m", "a2", "Eqs. (1)-(3)", _FINITE, "linear friction")
+    a3: float = _p(46.0, "N", "a3", "Eqs. (1)-(3)", _NONNEG, "static friction")
+    # --- Not in the paper ---------------------------------------------------------------------
+    b: float = _p(0.01, "rad", "b", ASSUMED, _NONNEG, "backlash half-width (free play 2b)")
+    # --- Reading variants (READING.md) ----------------------------------------------------------
+    ginner: str = _v("printed", GINNER_READINGS, "reading of Eq. (25)", "form of Ginner")
+    inner_sign: int = _v(1, INNER_SIGNS, "reading of Fig. 11", "sign of the inner feedback")
+    compliance: str = _v("printed", COMPLIANCE_READINGS, "reading of Eq. (11)-(12)",
+                         "compliance term of GH")
+    B_time_domain: bool = _v(True, (True, False), "reading of Eq. (7)",
+                             "viscous B in the nonlinear model besides Chinniah friction")
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _check_field(f, getattr(self, f.name))
+
+    # ------------------------------------------------------------------ I/O
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], base: EHAParameters | None = None
+                     ) -> EHAParameters:
+        """Build parameters from a mapping of field names to values.
+
+        Unknown keys raise ``ValueError`` naming the closest valid field names.
+
+        Parameters
+        ----------
+        values : mapping
+            Field name -> value.  Numeric strings are accepted (``"2e8"``).
+        base : EHAParameters, optional
+            Parameters the values replace (defaults: the paper's values).
+        """
+        base = cls() if base is None else base
+        names = [f.name for f in dataclasses.fields(cls)]
+        changes: dict[str, Any] = {}
+        for key, value in values.items():
+            if key not in names:
+                close = difflib.get_close_matches(key, names, n=3, cutoff=0.5)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise ValueError(f"unknown parameter {key!r}{hint}")
+            changes[key] = _coerce(key, value)
+        return dataclasses.replace(base, **changes)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> EHAParameters:
+        """Load parameters from a TOML file of ``name = value`` pairs.
+
+        Keys may sit at the top level or under a ``[parameters]`` table; any key not
+        given keeps the paper's default.  Unknown keys are refused with the closest
+        valid names suggested.
+
+        Raises
+        ------
+        ValueError
+            The file cannot be read or parsed, has an unknown key, or a value is out
+            of range.
+        """
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as err:
+            raise ValueError(f"cannot read parameter file {str(path)!r}: {err.strerror}") from err
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"parameter file {str(path)!r} is not valid TOML: {err}") from err
+        if "parameters" in data and isinstance(data["parameters"], dict):
+            data = {**{k: v for k, v in data.items() if k != "parameters"},
+                    **data["parameters"]}
+        return cls.from_mapping(data)
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """Return (and optionally write) the parameters as TOML with units as comments.
+
+        The file is written whole or not at all (a temporary file renamed into place).
+        """
+        lines = ["# eha_lti parameters (SI units); source and unit in each comment", ""]
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool):
+                text = "true" if value else "false"
+            elif isinstance(value, str):
+                text = f'"{value}"'
+            elif isinstance(value, int):
+                text = str(value)
+            else:
+                text = repr(float(value))
+            meta = f.metadata
+            lines.append(f"{f.name} = {text}  # [{meta['unit']}] {meta['doc']}; {meta['source']}")
+        out = "\n".join(lines) + "\n"
+        if path is not None:
+            from .io import write_atomic
+
+            write_atomic(Path(path), out)
+        return out
+
+    def readings(self) -> dict[str, Any]:
+        """The reading variants in use, as a dict (for printing above results)."""
+        return {name: getattr(self, name)
+                for name in ("ginner", "inner_sign", "compliance", "B_time_domain")}
+
+
+def field_info() -> list[dict[str, Any]]:
+    """Name, default, unit, symbol and source of every parameter field.
+
+    Returns
+    -------
+    list of dict
+        One dict per field with keys ``name, default, unit, symbol, source, doc``.
+    """
+    defaults = EHAParameters()
+    return [
+        {"name": f.name, "default": getattr(defaults, f.name), "unit": f.metadata["unit"],
+         "symbol": f.metadata["symbol"], "source": f.metadata["source"],
+         "doc": f.metadata["doc"]}
+        for f in dataclasses.fields(EHAParameters)
+    ]
+
+
+def readings_summary(params: EHAParameters) -> str:
+    """One line naming the reading variants in use and the assumed backlash."""
+    r = params.readings()
+    return (f"readings: ginner={r['ginner']}, inner_sign={r['inner_sign']:+d}, "
+            f"compliance={r['compliance']}, B_time_domain={r['B_time_domain']}; "
+            f"backlash half-width b={params.b:g} rad (assumed: not in the paper)")
+
+
+_RANGES = {
+    _POSITIVE: "a finite number > 0",
+    _NONNEG: "a finite number >= 0",
+    _FINITE: "a finite number",
+}
+
+
+def _check_field(f: dataclasses.Field, value: Any) -> None:
+    kind = f.metadata["kind"]
+    if kind == "choice":
+        allowed = f.metadata["allowed"]
+        # bool is an int subclass: compare types too so True is not accepted as 1.
+        ok = any(value == a and type(value) is type(a) for a in allowed)
+        if not ok:
+            raise ValueError(
+                f"parameter {f.name} must be one of {', '.join(map(repr, allowed))}; "
+                f"got {value!r}")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(
+            f"parameter {f.name} [{f.metadata['unit']}] must be {_RANGES[kind]}; "
+            f"got {value!r} of type {type(value).__name__}")
+    bad = not math.isfinite(value) or (kind == _POSITIVE and value <= 0) or (
+        kind == _NONNEG and value < 0)
+    if bad:
+        raise ValueError(
+            f"parameter {f.name} [{f.metadata['unit']}] must be {_RANGES[kind]}; got {value!r}")
+
+
+def _coerce(name: str, value: Any) -> Any:
+    """Convert a TOML/CLI value to the field's type (numbers from strings, choices)."""
+    f = {f.name: f for f in dataclasses.fields(EHAParameters)}[name]
+    kind = f.metadata["kind"]
+    if kind == "choice":
+        allowed = f.metadata["allowed"]
+        if isinstance(value, str):
+            for a in allowed:
+                if value.strip().lower() == str(a).lower() or (
+                        isinstance(a, int) and not isinstance(a, bool)
+                        and value.strip() in (f"{a:+d}", str(a))):
+                    return a
+        return value
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError as err:
+            raise ValueError(
+                f"parameter {name} [{f.metadata['unit']}] must be {_RANGES[kind]}; "
+                f"got {value!r}") from err
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
