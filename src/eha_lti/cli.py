@@ -107,9 +107,9 @@ def _cmd_margins(args: argparse.Namespace, params: EHAParameters) -> int:
     print("all crossings (GM [-] @ w_pc [rad/s]; PM [deg] @ w_gc [rad/s]):")
     for m in results:
         gms = ", ".join(f"{_fmt(g)} @ {_fmt(w)}" for g, w in
-                        zip(m.crossings["gm"], m.crossings["omega_pc"])) or "none"
+                        zip(m.crossings["gm"], m.crossings["omega_pc"], strict=True)) or "none"
         pms = ", ".join(f"{_fmt(p, '.2f')} @ {_fmt(w)}" for p, w in
-                        zip(m.crossings["pm_deg"], m.crossings["omega_gc"])) or "none"
+                        zip(m.crossings["pm_deg"], m.crossings["omega_gc"], strict=True)) or "none"
         print(f"  {m.config}/{m.cut}: GM {gms}; PM {pms}; "
               f"unstable open-loop poles {m.open_loop_unstable_poles}")
     return 0

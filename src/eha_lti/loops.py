@@ -57,6 +57,7 @@ __all__ = [
     "closed_loop",
     "closed_loop_poles",
     "cuts_for",
+    "frequency_response",
     "kpos",
     "margins",
     "open_loop",
@@ -150,8 +151,8 @@ def plant_blocks(params: EHAParameters, N: float = 1.0, position: bool = True) -
         load = control.ss([[-p.B / p.M]], [[1.0 / p.M]], [[1.0]], [[0.0]],
                           inputs="F", outputs=["xdot"], states=["xdot"], name="load")
     t_load = control.tf([p.Dp / p.A], [1.0], inputs="F", outputs="T_load", name="load_torque")
-    return [emf, k_w, transfer.G1(p), k_c, torque, inertia, t_pipe, backlash, pump, flow, q_x, q_pipe,
-            transfer.GH(p), load, t_load]
+    return [emf, k_w, transfer.G1(p), k_c, torque, inertia, t_pipe, backlash, pump, flow, q_x,
+            q_pipe, transfer.GH(p), load, t_load]
 
 
 def _controller_blocks(params: EHAParameters, config: str) -> list[Any]:
@@ -365,21 +366,81 @@ class Margins:
         })
 
 
-def _as_tf(sys: control.StateSpace) -> control.TransferFunction:
-    """Minimal SISO transfer function of a state space (for exact polynomial margins)."""
-    return control.minreal(control.tf(sys), verbose=False)
+def frequency_response(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray:
+    """``L(jω)`` of a SISO state space on a frequency grid, in one batched solve.
+
+    ``C (jωI - A)⁻¹ B + D`` for all ω at once (numpy's stacked ``solve``); accurate where
+    the polynomial (transfer-function) form is ill-conditioned.
+    """
+    omega = np.asarray(omega, float)
+    if sys.nstates == 0:
+        return np.full(omega.shape, complex(sys.D[0, 0]))
+    n = sys.nstates
+    M = 1j * omega.reshape(-1, 1, 1) * np.eye(n) - sys.A
+    rhs = np.broadcast_to(sys.B[:, :1].astype(complex), (omega.size, n, 1))
+    x = np.linalg.solve(M, rhs)[..., 0]
+    return (x @ sys.C[0].astype(complex) + sys.D[0, 0]).reshape(omega.shape)
+
+
+def _crossings(L: control.StateSpace) -> dict[str, np.ndarray]:
+    """Every gain and phase crossing of ``L(jω)``, refined by Brent's method.
+
+    The grid spans 1e-4 times the smallest non-zero pole magnitude to 1e3 times the largest,
+    200 points a decade; sign changes of ``|L| - 1`` (gain crossings) and of ``Im L`` with
+    ``Re L < 0`` (phase crossings at -180°) are refined to machine precision.  A phase
+    crossing at ω = 0 is reported when ``L(0)`` is finite, real and negative.
+    """
+    from scipy.optimize import brentq, minimize_scalar
+
+    poles = np.abs(np.linalg.eigvals(L.A)) if L.nstates else np.array([1.0])
+    nz = poles[poles > 1e-9 * max(1.0, poles.max())]
+    lo = 1e-4 * (nz.min() if nz.size else 1.0)
+    hi = 1e3 * max(1.0, poles.max())
+    w = np.logspace(np.log10(lo), np.log10(hi), int(200 * np.log10(hi / lo)) + 1)
+    h = frequency_response(L, w)
+
+    def f(x: float) -> complex:
+        return complex(frequency_response(L, np.array([x]))[0])
+
+    mag = np.log(np.abs(h))
+    gc = [brentq(lambda x: np.log(abs(f(x))), w[i], w[i + 1], xtol=1e-14 * w[i], rtol=1e-15)
+          for i in np.nonzero(np.sign(mag[:-1]) * np.sign(mag[1:]) < 0)[0]]
+    im = h.imag
+    idx = np.nonzero((np.sign(im[:-1]) * np.sign(im[1:]) < 0)
+                     & (h.real[:-1] < 0) & (h.real[1:] < 0))[0]
+    pc = [brentq(lambda x: f(x).imag, w[i], w[i + 1], xtol=1e-14 * w[i], rtol=1e-15)
+          for i in idx]
+    # A finite, real, negative L(0): the phase sits at -180° at DC.
+    dc = h[0]
+    if (dc.real < 0 and abs(dc.imag) < 1e-6 * abs(dc)
+            and abs(h[200] - dc) < 1e-3 * abs(dc)):
+        pc = [0.0, *pc]
+    k = int(np.argmin(np.abs(1 + h)))
+    a, b = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
+    res = minimize_scalar(lambda x: abs(1 + f(x)), bounds=(a, b), method="bounded",
+                          options={"xatol": 1e-12 * a})
+    w_sm, sm = (res.x, res.fun) if res.fun < abs(1 + h[k]) else (w[k], abs(1 + h[k]))
+    wpc = np.array(pc, float)
+    lpc = np.array([abs(f(x)) if x > 0 else abs(dc) for x in pc])
+    wgc = np.array(gc, float)
+    pm = np.array([(np.degrees(np.angle(f(x))) + 180.0 + 180.0) % 360.0 - 180.0 for x in gc])
+    return {"omega_pc": wpc, "gm": 1.0 / lpc if lpc.size else lpc, "omega_gc": wgc,
+            "pm_deg": pm, "sm": float(sm), "omega_sm": float(w_sm)}
 
 
 def margins(params: EHAParameters, config: str = "mil", cut: str = "backlash",
             N: float = 1.0) -> Margins:
     """Stability margins at a loop cut and the closed-loop verdict from the poles.
 
-    Margins come from :func:`control.stability_margins` on the open loop ``L`` of
-    :func:`open_loop`, with ``returnall=True`` for the list of crossings; the headline
-    gain margin is the crossing nearest in dB to 1 (smallest ``|log gm|``), the headline
-    phase margin the one of smallest ``|pm|``.  The verdict is read from the closed-loop
-    poles, never from the margins: loops with several crossings or an unstable ``L`` make
-    margins alone misleading.
+    Every crossing of ``L(jω)`` (the open loop of :func:`open_loop`) is found on a dense
+    logarithmic grid of the state-space frequency response and refined by Brent's method;
+    this is python-control's ``stability_margins(..., returnall=True)`` information without
+    its transfer-function route, whose polynomial roots are ill-conditioned for these loops
+    (coefficients spanning 30 decades, near-cancelling pole-zero pairs at s = 0 that leave
+    spurious crossings).  The headline gain margin is the crossing nearest 1 in dB
+    (smallest ``|log gm|``), the headline phase margin the one of smallest ``|pm|``.  The
+    verdict is read from the closed-loop poles, never from the margins: loops with several
+    crossings or an unstable ``L`` make margins alone misleading.
 
     For ``cut="backlash"`` the backlash gain ``N`` multiplies ``L`` (so the margins are those
     of ``N·L``, and ``gm`` is the factor by which ``N`` may grow).
@@ -388,8 +449,8 @@ def margins(params: EHAParameters, config: str = "mil", cut: str = "backlash",
     --------
     >>> from eha_lti import EHAParameters, margins
     >>> m = margins(EHAParameters(), "conventional", "position")
-    >>> m.verdict
-    'stable'
+    >>> m.verdict, round(m.gm, 2), round(m.omega_pc, 1)
+    ('stable', 4.06, 197.9)
     """
     _check_config(config)
     _check_cut(config, cut)
@@ -397,25 +458,10 @@ def margins(params: EHAParameters, config: str = "mil", cut: str = "backlash",
     L = open_loop(params, config, cut, N)
     if cut == "backlash":
         L = L * N
-    Ltf = _as_tf(L)
-    gm_all, pm_all, sm_all, wpc_all, wgc_all, wsm_all = control.stability_margins(
-        Ltf, returnall=True)
-    gm_all, pm_all = np.atleast_1d(gm_all).astype(float), np.atleast_1d(pm_all).astype(float)
-    wpc_all, wgc_all = np.atleast_1d(wpc_all).astype(float), np.atleast_1d(wgc_all).astype(float)
-    sm_all, wsm_all = np.atleast_1d(sm_all).astype(float), np.atleast_1d(wsm_all).astype(float)
-    # Crossings far above every pole and zero of L are rounding artefacts of the polynomial
-    # root finding (the phase sits on its asymptote there): drop those beyond 1e3 times the
-    # largest pole magnitude of L (the state-space eigenvalues: reliable, unlike the large
-    # spurious zeros that tiny leading numerator coefficients of ss -> tf produce).
-    ol_poles = np.linalg.eigvals(L.A) if L.nstates else np.array([])
-    w_max = 1e3 * max(1.0, float(np.max(np.abs(ol_poles)))) if ol_poles.size else math.inf
-    # A phase crossing where |L| < 1e-12 (gm > 1e12) is a zero of L (e.g. at s = 0), not a
-    # crossing a gain change could reach.
-    keep_pc, keep_gc = (wpc_all <= w_max) & (gm_all < 1e12), wgc_all <= w_max
-    gm_all, wpc_all = gm_all[keep_pc], wpc_all[keep_pc]
-    pm_all, wgc_all = pm_all[keep_gc], wgc_all[keep_gc]
+    c = _crossings(L)
+    gm_all, wpc_all, pm_all, wgc_all = c["gm"], c["omega_pc"], c["pm_deg"], c["omega_gc"]
     if gm_all.size:
-        i = int(np.argmin(np.abs(np.log(np.where(gm_all > 0, gm_all, np.nan)))))
+        i = int(np.argmin(np.abs(np.log(gm_all))))
         gm, omega_pc = float(gm_all[i]), float(wpc_all[i])
     else:
         gm, omega_pc = math.inf, math.nan
@@ -424,18 +470,13 @@ def margins(params: EHAParameters, config: str = "mil", cut: str = "backlash",
         pm, omega_gc = float(pm_all[j]), float(wgc_all[j])
     else:
         pm, omega_gc = math.inf, math.nan
-    if sm_all.size:
-        k = int(np.argmin(sm_all))
-        sm, omega_sm = float(sm_all[k]), float(wsm_all[k])
-    else:  # pragma: no cover - python-control always returns one
-        sm, omega_sm = math.nan, math.nan
-    with np.errstate(divide="ignore"):
-        gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
+    gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
     v = verdict(closed_loop_poles(params, config, N))
+    ol_poles = np.linalg.eigvals(L.A) if L.nstates else np.array([])
     tol = 1e-9 * max(1.0, float(np.max(np.abs(ol_poles)))) if ol_poles.size else 0.0
     return Margins(
         config=config, cut=cut, N=N, gm=gm, gm_db=gm_db, omega_pc=omega_pc, pm_deg=pm,
-        omega_gc=omega_gc, sm=sm, omega_sm=omega_sm,
+        omega_gc=omega_gc, sm=c["sm"], omega_sm=c["omega_sm"],
         crossings={"gm": gm_all.tolist(), "omega_pc": wpc_all.tolist(),
                    "pm_deg": pm_all.tolist(), "omega_gc": wgc_all.tolist()},
         verdict=v.verdict, max_real_pole=v.max_real_pole,
@@ -483,7 +524,11 @@ def step_metrics(params: EHAParameters, config: str = "mil", N: float = 1.0) -> 
         raise ValueError(f"the {config} loop is {v.verdict} (largest real pole "
                          f"{v.max_real_pole:.4g} 1/s): no step response to measure")
     siso = cl[out, ref]
-    info = control.step_info(siso)
+    # Horizon: ten time constants of the slowest pole, sampled finely enough for the fastest.
+    re = np.abs(v.poles.real)
+    t_final = 10.0 / max(float(re.min()), 1e-3)
+    T = np.linspace(0.0, t_final, int(min(2e5, max(2e4, t_final * float(np.abs(v.poles).max())))))
+    info = control.step_info(siso, T=T)
     dc = float(np.real(control.dcgain(siso)))
     return StepMetrics(rise_time=float(info["RiseTime"]),
                        settling_time=float(info["SettlingTime"]),

@@ -130,8 +130,9 @@ def Gcs(params: EHAParameters) -> control.TransferFunction:
 
 
 def speed_open_loop(params: EHAParameters) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of ``Gcs·Kc·G1·G2 = Kc(Kp s + KI)/(s·[(Lc s+Rc)(Jpm s+Kv)+Kc Kω])``.
+    """Numerator and denominator of the speed loop's open loop ``Gcs·Kc·G1·G2``.
 
+    ``Gcs·Kc·G1·G2 = Kc(Kp s + KI)/(s·[(Lc s + Rc)(Jpm s + Kv) + Kc Kω])``,
     ``Kv = Kpvisc + Kfric``.  Coefficients in descending powers of s.
     """
     num = params.Kc * np.array([params.Kp, params.KI])
