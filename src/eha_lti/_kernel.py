@@ -20,8 +20,10 @@ from numba import njit
 # --- parameter indices ---------------------------------------------------------------------
 (P_LC, P_RC, P_KC, P_KW, P_KV, P_JPM, P_TDB, P_DP, P_A, P_X0, P_BETA, P_VLINE, P_LEAK,
  P_XI, P_PPIPE, P_M, P_BLOAD, P_A1, P_A2, P_A3, P_BHALF, P_KP, P_KI, P_KPOS, P_KB,
- P_GINT, P_GDIR, P_SIGMA, P_WBAND, P_VBAND) = range(30)
-N_PRM = 30
+ P_GINT, P_GDIR, P_SIGMA, P_WBAND, P_VBAND,
+ # derived: 1/Lc, 1/Jpm, 1/M, A/Dp, βe/(Vl + A x0)
+ P_INV_LC, P_INV_JPM, P_INV_M, P_A_DP, P_BETA_V) = range(35)
+N_PRM = 35
 
 # --- flag indices ----------------------------------------------------------------------------
 F_MIL, F_BACKLASH, F_COULOMB, F_CHINNIAH, F_VOLUME = range(5)
@@ -61,7 +63,7 @@ def controller(s, xd, prm, flags):
     """Speed demand ωd [rad/s] and motor voltage Vc [V] of the state ``s``."""
     omega_d = prm[P_KPOS] * (xd - s[S_X])  # Eq. (27)
     if flags[F_MIL] != 0:
-        e_inner = s[S_WM] - prm[P_A] / prm[P_DP] * s[S_V]
+        e_inner = s[S_WM] - prm[P_A_DP] * s[S_V]
         omega_inner = prm[P_GINT] * s[S_ZI] + prm[P_GDIR] * e_inner  # Eq. (25)
         omega_d += prm[P_SIGMA] * omega_inner - prm[P_KB] * s[S_V]  # Fig. 11
     V_c = prm[P_KP] * (omega_d - s[S_WM]) + prm[P_KI] * s[S_ZS]  # Eq. (26)
@@ -125,27 +127,32 @@ def rhs(s, xd, c, stuck_m, stuck_l, prm, flags, ds):
     wm = s[S_WM]
     v = s[S_V]
     # Eqs. (13)-(14): Lc dIc/dt = Vc - Rc Ic - Kω ωm
-    ds[S_IC] = (V_c - prm[P_RC] * s[S_IC] - prm[P_KW] * wm) / prm[P_LC]
+    ds[S_IC] = (V_c - prm[P_RC] * s[S_IC] - prm[P_KW] * wm) * prm[P_INV_LC]
     # Eq. (16): Jpm dωm/dt = Kc Ic - Kv ωm - T_f - c·Dp(P1 - P2 + 2 Ppipe)
     T_ext = motor_torque_ext(s, c, prm)
-    ds[S_WM] = (T_ext - motor_friction(wm, T_ext, stuck_m, prm, flags)) / prm[P_JPM]
+    ds[S_WM] = (T_ext - motor_friction(wm, T_ext, stuck_m, prm, flags)) * prm[P_INV_JPM]
     ds[S_TM] = wm
     # Eqs. (5)-(6) per chamber with the pump flow, cross-port leakage and Ppipe flow
-    V1, V2 = chamber_volumes(s[S_X], prm, flags)
+    if flags[F_VOLUME] != 0:
+        V1, V2 = chamber_volumes(s[S_X], prm, flags)
+        k1 = prm[P_BETA] / V1
+        k2 = prm[P_BETA] / V2
+    else:
+        k1 = prm[P_BETA_V]
+        k2 = k1
     q_pump = prm[P_DP] * c * wm
     q_cross = prm[P_XI] * (s[S_P1] - s[S_P2])
     q_pipe = 2.0 * prm[P_XI] * prm[P_PPIPE]
     q_piston = prm[P_A] * v
-    ds[S_P1] = prm[P_BETA] / V1 * (q_pump - q_piston - q_cross - prm[P_LEAK] * s[S_P1] - q_pipe)
-    ds[S_P2] = prm[P_BETA] / V2 * (-q_pump + q_piston + q_cross - prm[P_LEAK] * s[S_P2]
-                                   + q_pipe)
+    ds[S_P1] = k1 * (q_pump - q_piston - q_cross - prm[P_LEAK] * s[S_P1] - q_pipe)
+    ds[S_P2] = k2 * (-q_pump + q_piston + q_cross - prm[P_LEAK] * s[S_P2] + q_pipe)
     # Eq. (7) with B and the Chinniah friction of Eqs. (1)-(3)
     F_ext = load_force_ext(s, prm)
-    ds[S_V] = (F_ext - load_friction(v, F_ext, stuck_l, prm, flags)) / prm[P_M]
+    ds[S_V] = (F_ext - load_friction(v, F_ext, stuck_l, prm, flags)) * prm[P_INV_M]
     ds[S_X] = v
     ds[S_ZS] = omega_d - wm
     if flags[F_MIL] != 0:
-        ds[S_ZI] = wm - prm[P_A] / prm[P_DP] * v
+        ds[S_ZI] = wm - prm[P_A_DP] * v
     else:
         ds[S_ZI] = 0.0
 

@@ -223,9 +223,11 @@ class Nonlinearities:
         Chamber volumes ``A (x0 ± x)`` (plus line volume).  Off: both ``A x0`` (plus line
         volume), the linearisation about mid-stroke.
     omega_band : float
-        Karnopp velocity band of the motor [rad/s].
+        Karnopp velocity band of the motor [rad/s]: a speed below it counts as at rest in
+        the stick decision (which also catches a reversal within one step, so the band
+        need not cover one step's change of speed).
     velocity_band : float
-        Karnopp velocity band of the load [m/s].
+        Karnopp velocity band of the load [m/s], likewise.
     """
 
     backlash: bool = True
@@ -244,7 +246,11 @@ class Nonlinearities:
 
     @classmethod
     def none(cls) -> Nonlinearities:
-        """Every nonlinearity off: the linear model of :func:`eha_lti.loops.closed_loop`."""
+        """Every nonlinearity off: the linear model of :func:`eha_lti.loops.closed_loop`.
+
+        Exactly so with ``params.B_time_domain`` (the linear loops always have B) and,
+        for ``compliance="printed"``, ``V0 = A x0`` (see the module docstring).
+        """
         return cls(backlash=False, coulomb=False, chinniah=False, variable_volumes=False)
 
 
@@ -637,6 +643,9 @@ def _pack(params: EHAParameters, config: str, nl: Nonlinearities
         prm[_k.P_GINT], prm[_k.P_GDIR] = 0.0, p.Kinner
     prm[_k.P_SIGMA] = float(p.inner_sign)
     prm[_k.P_WBAND], prm[_k.P_VBAND] = nl.omega_band, nl.velocity_band
+    prm[_k.P_INV_LC], prm[_k.P_INV_JPM], prm[_k.P_INV_M] = 1 / p.Lc, 1 / p.Jpm, 1 / p.M
+    prm[_k.P_A_DP] = p.A / p.Dp
+    prm[_k.P_BETA_V] = p.beta_e / (prm[_k.P_VLINE] + p.A * p.x0)
     flags = np.zeros(_k.N_FLAGS, dtype=np.int64)
     flags[_k.F_MIL] = config == "mil"
     flags[_k.F_BACKLASH] = nl.backlash
@@ -788,9 +797,9 @@ def simulate(params: EHAParameters, config: str = "conventional", demand: Any = 
     --------
     >>> from eha_lti import EHAParameters
     >>> from eha_lti.simulate import simulate
-    >>> r = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.2)
-    >>> round(r.x[-1] / 1e-4, 1) > 0.5
-    True
+    >>> r = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.5)
+    >>> print(f"{r.x[-1]:.3g} m")  # held 3.5 % short by the Chinniah static friction
+    9.65e-05 m
     """
     params = _check_params(params)
     config = _check_config(config)
