@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from eha_lti import loops
@@ -72,3 +73,57 @@ def test_python_dash_m():
     res = subprocess.run([sys.executable, "-m", "eha_lti", "margins", "--set", "b=-1"],
                          capture_output=True, text=True, check=False)
     assert res.returncode == 2 and res.stderr.startswith("eha-lti: error: parameter b")
+
+
+def test_limit_cycle_json(capsys):
+    assert main(["limit-cycle", "--json"]) == 0
+    records = json.loads(capsys.readouterr().out)
+    keys = {"config", "amplitude", "amplitude_over_b", "omega", "frequency_hz", "N_real",
+            "N_imag", "stable"}
+    assert all(set(r) == keys for r in records)
+    assert [r["config"] for r in records] == ["mil"]  # none for the conventional loop
+
+
+def test_limit_cycle_text(capsys):
+    assert main(["limit-cycle", "--config", "conventional", "--set", "KposConv=4.5e5"]) == 0
+    out = capsys.readouterr().out
+    assert "conventional: unstable limit cycle: θm =" in out
+
+
+def test_sweep_writes_whole_files(capsys, tmp_path):
+    png, csv = tmp_path / "s.png", tmp_path / "s.csv"
+    assert main(["sweep", "--config", "mil", "--plot", str(png), "--csv", str(csv)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("theta_m_rad,theta_m_over_b,gm") and len(lines) == 41
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.csv", "s.png"]  # no temp files
+
+
+def test_sweep_missing_folder_writes_nothing(capsys, tmp_path):
+    assert main(["sweep", "--plot", str(tmp_path / "no" / "s.png")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_json(capsys, tmp_path):
+    csv = tmp_path / "run.csv"
+    assert main(["simulate", "--config", "conventional", "--input", "step:1e-4",
+                 "--duration", "0.5", "--json", "--csv", str(csv)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) == {"rms_error", "max_error", "omega_d_min", "omega_d_max",
+                            "osc_amplitude", "osc_omega"}
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    # max error of the run recomputed from the written columns xd, x
+    assert summary["max_error"] == pytest.approx(np.max(np.abs(data[:, 1] - data[:, 2])))
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["simulate", "--input", "saw:1"], "demand waveform must be one of"),
+    (["simulate", "--duration", "-1"], "duration [s] must be a finite number > 0"),
+    (["limit-cycle", "--set", "b=0"], "has no backlash"),
+    (["sweep"], "sweep needs --plot FILE.png and/or --csv FILE"),
+])
+def test_more_bad_input(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err

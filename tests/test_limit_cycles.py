@@ -1,0 +1,184 @@
+"""Limit cycles and amplitude sweeps against closed forms, python-control and the roots."""
+
+import dataclasses
+import math
+
+import control
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from eha_lti import describing, loops
+from eha_lti import limit_cycles as lc
+from eha_lti.parameters import EHAParameters
+
+P = EHAParameters()
+B = 0.01
+
+
+def _third_order(K):
+    return control.ss(control.tf([K], [1, 3, 2, 0]))  # K/(s(s+1)(s+2))
+
+
+def test_closed_form_backlash_limit_cycle():
+    # L = K/(s(s+1)(s+2)) crosses -180° at ω = √2 with |L| = K/6.  With the real Eq. (4)
+    # DF, 1 + Gb(A)·L = 0 at A0 where Gb(A0) = 6/K: choose A0 = 3b, so K = 6/Gb(3b).
+    K = 6 / float(describing.Gb(3 * B, B))
+    cycles = lc.find_limit_cycles(_third_order(K), lambda A: describing.Gb(A, B),
+                                  B * (1 + np.logspace(-6, 3, 500)), np.logspace(-2, 2, 800))
+    assert len(cycles) == 1
+    c = cycles[0]
+    assert c.amplitude == pytest.approx(3 * B, rel=1e-9)
+    assert c.omega == pytest.approx(math.sqrt(2), rel=1e-9)
+    # Gb grows with A: above A0 the loop gain exceeds its margin, so the cycle is unstable.
+    # Independent check: roots of s(s+1)(s+2) + K·N by numpy.
+    for A, grows in ((3 * B * (1 + 1e-3), True), (3 * B * (1 - 1e-3), False)):
+        roots = np.roots([1, 3, 2, K * float(describing.Gb(A, B))])
+        assert (roots.real.max() > 0) == grows
+    assert c.stable is False and c.loeb_stable is False
+
+
+def test_closed_form_relay_limit_cycle_is_stable():
+    # Coulomb relay 4T/(πA) on the same loop: A0 = 4·T·K/(6π), ω = √2, stable (Slotine & Li).
+    K, T = 10.0, 0.5
+    cycles = lc.find_limit_cycles(_third_order(K), describing.CoulombNonlinearity(T),
+                                  np.logspace(-3, 2, 400), np.logspace(-2, 2, 800))
+    assert len(cycles) == 1
+    assert cycles[0].amplitude == pytest.approx(4 * T * K / (6 * math.pi), rel=1e-9)
+    assert cycles[0].omega == pytest.approx(math.sqrt(2), rel=1e-9)
+    assert cycles[0].stable and cycles[0].loeb_stable
+
+
+def test_mil_limit_cycle_residual_and_python_control():
+    cycles = lc.limit_cycles(P, "mil")
+    assert len(cycles) == 1
+    c = cycles[0]
+    L = loops.open_loop(P, "mil", "backlash")
+    # residual recomputed independently: python-control's evaluation, our closed-form DF
+    assert abs(1 + complex(describing.backlash_df(c.amplitude, B)) * L(1j * c.omega)) < 1e-10
+    assert c.amplitude_over_b == pytest.approx(c.amplitude / B)
+    assert c.piston_amplitude == pytest.approx(P.Dp / P.A * c.amplitude)
+    # python-control's own solver, with the dead zone excluded (it fails inside it)
+    A = B * (1 + np.logspace(-3, 2, 300))
+    w = np.logspace(0, 3, 2000)
+    resp = control.describing_function_response(L, describing.to_control_backlash(B), A,
+                                                omega=w, refine=True)
+    pts = [(a, om) for a, om in resp.intersections]
+    assert len(pts) == 1
+    # python-control refines with scipy's default minimiser tolerances: agreement to 1e-4,
+    # and ours is the closer solution of 1 + N·L = 0
+    assert pts[0][0] == pytest.approx(c.amplitude, rel=1e-4)
+    assert pts[0][1] == pytest.approx(c.omega, rel=1e-4)
+    theirs = abs(1 + complex(describing.backlash_df(pts[0][0], B)) * L(1j * pts[0][1]))
+    assert c.residual <= theirs
+    # stability: frozen-N roots and Loeb agree
+    assert c.stable and c.loeb_stable
+
+
+def test_dead_zone_grid_is_handled_without_warnings():
+    L = loops.open_loop(P, "mil", "backlash")
+    A = B * np.logspace(-1, 2, 2000)  # starts deep inside the dead zone (N = 0)
+    cycles = lc.find_limit_cycles(L, lc.backlash_df_callable(B), A, np.logspace(-1, 4, 2000))
+    ref = lc.limit_cycles(P, "mil")
+    assert len(cycles) == 1
+    assert cycles[0].amplitude == pytest.approx(ref[0].amplitude, rel=1e-9)
+
+
+def test_no_limit_cycle_is_an_answer():
+    assert lc.limit_cycles(P, "conventional") == []
+    assert lc.limit_cycles(P, "conventional", complex_df=False) == []
+
+
+def test_real_df_unstable_cycle_against_interconnected_roots():
+    # KposConv x 6: the real-DF cycle sits where N·L touches -1 on the real axis.  The loop
+    # built by loops.closed_loop with the real gain N is an independent route to the roots.
+    q = dataclasses.replace(P, KposConv=6 * P.KposConv)
+    cycles = lc.limit_cycles(q, "conventional", complex_df=False)
+    assert len(cycles) == 1
+    c = cycles[0]
+    assert abs(c.N.imag) < 1e-14
+    assert c.omega == pytest.approx(loops.margins(q, "conventional", "backlash").omega_pc,
+                                    rel=1e-6)
+    up = loops.closed_loop_poles(q, "conventional", N=float(describing.Gb(c.amplitude * 1.001,
+                                                                          B)))
+    down = loops.closed_loop_poles(q, "conventional", N=float(describing.Gb(c.amplitude * 0.999,
+                                                                            B)))
+    assert up.real.max() > 0 > down.real.max()
+    assert not c.stable and not c.loeb_stable
+
+
+def test_smallest_gain_real_df_equals_gain_margin():
+    # With the real Gb (≤ 1, → 1 at large amplitude) a cycle appears exactly when N = 1
+    # would be unstable: at KposConv · GM of the position cut.
+    gm = loops.margins(P, "conventional", "position").gm
+    f = lc.smallest_gain_with_limit_cycle(P, "conventional", complex_df=False,
+                                          factors=np.geomspace(1, 10, 12))
+    assert f == pytest.approx(gm, rel=2e-3)
+    f_complex = lc.smallest_gain_with_limit_cycle(P, "conventional",
+                                                  factors=np.geomspace(1, 10, 12))
+    assert f_complex < f  # the DF's phase lag brings the cycle in earlier
+
+
+def test_sweep_response_is_the_outer_product():
+    L = loops.open_loop(P, "conventional", "backlash")
+    A = B * np.array([1.5, 3.0, 10.0])
+    w = np.logspace(0, 3, 50)
+    H = lc.sweep_response(L, lc.backlash_df_callable(B), A, w)
+    assert H.shape == (3, 50)
+    for i, a in enumerate(A):
+        np.testing.assert_allclose(H[i], complex(describing.backlash_df(a, B)) * L(1j * w),
+                                   rtol=1e-10)
+
+
+def test_margins_vs_amplitude_against_python_control_frd():
+    L = loops.open_loop(P, "conventional", "backlash")
+    A = B * np.array([1.2, 2.0, 5.0, 50.0])
+    w = np.logspace(-1, 4, 20000)
+    m = lc.margins_vs_amplitude(L, lc.backlash_df_callable(B), A, w)
+    H = lc.sweep_response(L, lc.backlash_df_callable(B), A, w)
+    for i in range(A.size):
+        gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(H[i], w))
+        assert m.gm[i] == pytest.approx(gm, rel=1e-3)
+        assert m.pm_deg[i] == pytest.approx(pm, abs=0.05)
+        assert m.omega_pc[i] == pytest.approx(wpc, rel=1e-3)
+        assert m.omega_gc[i] == pytest.approx(wgc, rel=1e-3)
+
+
+def test_backlash_sweep_real_vs_complex():
+    _, _, Hc, mc = lc.backlash_sweep(P, "conventional", [2.0, 5.0])
+    _, _, Hr, mr = lc.backlash_sweep(P, "conventional", [2.0, 5.0], complex_df=False)
+    # same magnitude route, the complex DF only adds phase lag: smaller phase margin
+    assert np.all(mc.pm_deg < mr.pm_deg)
+    assert np.all(np.abs(Hc) >= np.abs(Hr) * (1 - 1e-12))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match=r"b must be > 0 \[rad\].*has no backlash"):
+        lc.limit_cycles(dataclasses.replace(P, b=0.0), "mil")
+    with pytest.raises(ValueError, match="config must be one of"):
+        lc.limit_cycles(P, "pid")
+    L = loops.open_loop(P, "mil", "backlash")
+    df = lc.backlash_df_callable(B)
+    with pytest.raises(ValueError, match="amplitudes must hold at least 2 values"):
+        lc.find_limit_cycles(L, df, [], np.logspace(0, 2, 10))
+    with pytest.raises(ValueError, match="omega must be strictly increasing"):
+        lc.find_limit_cycles(L, df, [0.02, 0.03], [10.0, 1.0])
+    with pytest.raises(ValueError, match="amplitudes must be finite and > 0"):
+        lc.sweep_response(L, df, [-1.0, 1.0], [1.0, 2.0])
+    mimo = control.ss(np.eye(2) * -1, np.eye(2), np.eye(2), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="the loop must be SISO"):
+        lc.find_limit_cycles(mimo, df, [0.02, 0.03], [1.0, 2.0])
+    with pytest.raises(ValueError, match="must be continuous-time"):
+        lc.find_limit_cycles(control.tf([1], [1, 0.5], 0.1), df, [0.02, 0.03], [1.0, 2.0])
+    with pytest.raises(TypeError, match="python-control LTI system"):
+        lc.find_limit_cycles(lambda s: s, df, [0.02, 0.03], [1.0, 2.0])
+    with pytest.raises(ValueError, match="amplitudes_over_b must be a non-empty array"):
+        lc.backlash_sweep(P, "mil", [])
+
+
+def test_brentq_sanity_of_gb_inverse():
+    # the closed-form test above relies on Gb being monotone: check it on the grid
+    r = np.linspace(1.0001, 100, 10000)
+    assert np.all(np.diff(describing.Gb(r * B, B)) > 0)
+    a0 = brentq(lambda a: float(describing.Gb(a, B)) - 0.5, 1.0001 * B, 100 * B)
+    assert float(describing.Gb(a0, B)) == pytest.approx(0.5)
