@@ -274,6 +274,15 @@ def _cmd_compare(args: argparse.Namespace, params: EHAParameters) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- figures
+def _cmd_figures(args: argparse.Namespace, params: EHAParameters) -> int:
+    from .figures import write_gallery
+
+    for path in write_gallery(params, args.folder):
+        print(f"wrote {path}")
+    return 0
+
+
 # ----------------------------------------------------------------------------- main
 def _parser() -> _Parser:
     parser = _Parser(prog="eha-lti", description=__doc__.splitlines()[0])
@@ -323,6 +332,11 @@ def _parser() -> _Parser:
     pc.add_argument("--harmonics", type=int, default=5, metavar="K",
                     help="odd harmonics in the harmonic-balance refinement")
     pc.set_defaults(func=_cmd_compare)
+
+    pf = sub.add_parser("figures", help="write the README gallery of figures into a folder")
+    _add_parameter_options(pf)
+    pf.add_argument("folder", metavar="DIR")
+    pf.set_defaults(func=_cmd_figures)
 
     return parser
 

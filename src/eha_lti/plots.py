@@ -14,7 +14,7 @@ import numpy as np
 from .limit_cycles import AmplitudeMargins, LimitCycle
 
 __all__ = ["amplitude_bode", "nyquist_with_locus", "margins_vs_amplitude_plot",
-           "sweep_figure", "simulation_figure"]
+           "sweep_figure", "simulation_figure", "step_figure"]
 
 
 def _pyplot() -> Any:
@@ -229,3 +229,47 @@ def simulation_figure(results: list[Any], axes: Any = None) -> Any:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
     return ax_x.figure
+
+
+def step_figure(params: Any, configs: tuple[str, ...] = ("conventional", "mil"),
+                ax: Any = None, t_final: float = 1.0) -> dict[str, Any]:
+    """Linear step responses x/xd of the closed loops, annotated with their metrics.
+
+    Unstable loops are drawn over a short horizon; unstable and marginal loops are labelled
+    as such, without metrics.
+
+    Returns
+    -------
+    dict
+        ``figure``, ``axes``, ``lines`` and ``metrics`` (config -> StepMetrics or None).
+    """
+    import control
+
+    from .loops import closed_loop, step_metrics, verdict
+
+    plt = _pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    lines, metrics = [], {}
+    for config in configs:
+        cl = closed_loop(params, config)
+        v = verdict(np.linalg.eigvals(cl.A))
+        t = np.linspace(0.0, t_final, 5001)
+        if v.verdict == "stable":
+            m = step_metrics(params, config)
+            label = (f"{config}: rise {m.rise_time * 1e3:.1f} ms, overshoot {m.overshoot:.1f} %,"
+                     f" ss error {m.steady_state_error:.1e}")
+        else:
+            m = None
+            if v.verdict == "unstable":
+                t = np.linspace(0.0, min(t_final, 0.05), 2001)
+            label = f"{config}: {v.verdict} (max Re p = {v.max_real_pole:.3g} 1/s), no metrics"
+        y = control.forced_response(cl["x", "xd"], t, np.ones_like(t)).outputs
+        lines.append(ax.plot(t, np.clip(y, -3, 3), label=label)[0])
+        metrics[config] = m
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("x / xd (linear, N = 1)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return {"figure": ax.figure, "axes": ax, "lines": lines, "metrics": metrics}
