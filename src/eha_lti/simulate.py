@@ -565,17 +565,22 @@ class SimulationResult:
         """Summary figures: ``rms_error``, ``max_error`` [m], ``omega_d_min``,
         ``omega_d_max`` [rad/s], ``osc_amplitude`` [rad], ``osc_omega`` [rad/s].
 
-        The oscillation is that of θm over the second half of the run
-        (:func:`measure_oscillation`); ``None`` unless it is sustained.
+        The figures cover the half-open span ``[0, duration)``: the last sample, at
+        ``t = duration``, is left out, because a periodic demand starts its next period there
+        (a square wave's edge would add a spurious spike of ωd).  The oscillation is that of
+        θm over the second half of the run (:func:`measure_oscillation`); ``None`` unless it
+        is sustained.
         """
-        err = self.tracking_error()
         t_end = float(self.t[-1])
+        span = (0.0, float(self.t[-2])) if self.t.size > 2 else None
+        err = self.tracking_error(span)
+        omega_d = self.omega_d[:-1] if self.t.size > 2 else self.omega_d
         osc = measure_oscillation(self, "theta_m", (t_end / 2, t_end))
         return {
             "rms_error": err.rms_error,
             "max_error": err.max_error,
-            "omega_d_min": float(np.min(self.omega_d)),
-            "omega_d_max": float(np.max(self.omega_d)),
+            "omega_d_min": float(np.min(omega_d)),
+            "omega_d_max": float(np.max(omega_d)),
             "osc_amplitude": osc.amplitude if osc.sustained else None,
             "osc_omega": osc.omega if osc.sustained else None,
         }
