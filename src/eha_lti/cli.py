@@ -17,7 +17,7 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from .parameters import EHAParameters, readings_summary
 
@@ -29,7 +29,7 @@ class CLIError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2 (argparse's default prints usage)
+    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse prints usage)
         raise CLIError(message)
 
 
