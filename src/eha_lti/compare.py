@@ -38,6 +38,17 @@ def play_operator_period(theta_m: np.ndarray, b: float, periods: int = 3) -> np.
 
     The period is repeated ``periods`` times from a centred start and the last one returned
     (two periods always suffice for a play operator to forget its start).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti.compare import play_operator_period
+    >>> theta_m = 0.02 * np.sin(2 * np.pi * (np.arange(8) + 0.5) / 8)
+    >>> theta_p = play_operator_period(theta_m, 0.01)
+    >>> theta_p.round(5).tolist()
+    [-0.00235, 0.00848, 0.00848, 0.00848, 0.00235, -0.00848, -0.00848, -0.00848]
+    >>> bool(np.all(np.abs(theta_m - theta_p) <= 0.01 + 1e-15))  # never beyond the free play
+    True
     """
     u = np.tile(np.asarray(theta_m, float), periods)
     y = np.empty_like(u)
@@ -67,6 +78,18 @@ class HarmonicBalance:
     residual : float
         Largest harmonic residual ``|c_k + L(jkω)·P_k|`` relative to ``|c_1|``.
     converged : bool
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.compare import HarmonicBalance, harmonic_balance
+    >>> from eha_lti.limit_cycles import limit_cycles
+    >>> p = EHAParameters()
+    >>> [cycle] = limit_cycles(p, "mil")
+    >>> hb = harmonic_balance(open_loop(p, "mil", "backlash"), p.b, cycle.omega,
+    ...                       cycle.amplitude, n_harmonics=2)
+    >>> isinstance(hb, HarmonicBalance), hb.harmonics.tolist(), hb.coefficients.shape
+    (True, [1, 3], (2,))
     """
 
     omega: float
@@ -100,6 +123,25 @@ def harmonic_balance(L: Any, b: float, omega0: float, amplitude0: float, n_harmo
         Number of odd harmonics (1 = the describing function itself).
     n_samples : int
         Samples per period for the play operator and the Fourier projection.
+
+    Returns
+    -------
+    HarmonicBalance
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.compare import harmonic_balance
+    >>> from eha_lti.limit_cycles import limit_cycles
+    >>> p = EHAParameters()
+    >>> [cycle] = limit_cycles(p, "mil")
+    >>> L = open_loop(p, "mil", "backlash")
+    >>> hb1 = harmonic_balance(L, p.b, cycle.omega, cycle.amplitude, n_harmonics=1)
+    >>> hb1.converged, round(hb1.omega / cycle.omega, 4)  # one harmonic: the DF itself
+    (True, 1.0)
+    >>> hb3 = harmonic_balance(L, p.b, cycle.omega, cycle.amplitude, n_harmonics=3)
+    >>> hb3.harmonics.tolist(), hb3.converged, round(hb3.omega, 1)
+    ([1, 3, 5], True, 25.8)
     """
     if n_harmonics < 1:
         raise ValueError(f"n_harmonics must be an integer >= 1; got {n_harmonics!r}")
@@ -155,6 +197,16 @@ class Comparison:
         ``measured/predicted - 1`` for the frequency [-].
     refined_amplitude_error, refined_omega_error : float
         The same for the harmonic-balance refinement.
+    notes : list of str
+        Remarks on the comparison (e.g. an unstable predicted limit cycle).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.compare import Comparison, compare
+    >>> [c] = compare(EHAParameters(), "conventional", duration=0.5)
+    >>> isinstance(c, Comparison), c.prediction, c.measured.oscillating
+    (True, None, False)
     """
 
     config: str
@@ -181,6 +233,17 @@ def compare(params: EHAParameters, config: str = "mil", duration: float = 6.0,
     Returns
     -------
     list of Comparison
+
+    Examples
+    --------
+    >>> import math
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.compare import compare
+    >>> [c] = compare(EHAParameters(), "mil", duration=0.5, n_harmonics=3)
+    >>> round(c.prediction.omega, 2), c.refined.converged, c.measured.signal
+    (35.39, True, 'theta_m')
+    >>> c.measured.sustained, math.isnan(c.amplitude_error)  # 0.5 s: too short to settle
+    (False, True)
     """
     cycles = limit_cycles(params, config, complex_df)
     theta0 = params.b if theta_m0 is None else theta_m0

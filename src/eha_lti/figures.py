@@ -22,6 +22,25 @@ def write_gallery(params: EHAParameters, folder: str | Path) -> list[Path]:
     :data:`PAPER_DEMAND`, full nonlinear model, 1 s) and ``mil_limit_cycle.png`` (θm of the
     MIL loop with backlash only, beside the describing-function amplitude).
     Each file is written whole or not at all.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.figures import PAPER_DEMAND, write_gallery
+    >>> PAPER_DEMAND
+    'square:1e-4:1'
+    >>> write_gallery(EHAParameters(), "/no/such/folder")
+    Traceback (most recent call last):
+        ...
+    ValueError: figures: folder '/no/such/folder' does not exist
+
+    The whole gallery takes about 10 s (two 1-s and one 6-s nonlinear simulations):
+
+    >>> with tempfile.TemporaryDirectory() as folder:  # doctest: +SKIP, +NORMALIZE_WHITESPACE
+    ...     [path.name for path in write_gallery(EHAParameters(), folder)]
+    ['step_responses.png', 'sweep_conventional.png', 'sweep_mil.png', 'paper_fig13_14.png',
+     'mil_limit_cycle.png']
     """
     import matplotlib
 

@@ -17,6 +17,20 @@ def write_atomic(path: Path | str, text: str) -> None:
     ------
     ValueError
         The folder does not exist or cannot be written.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from eha_lti.io import write_atomic
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder) / "out.txt"
+    ...     write_atomic(path, "x = 1")
+    ...     print(path.read_text(), [f.name for f in pathlib.Path(folder).iterdir()])
+    x = 1 ['out.txt']
+    >>> write_atomic("/no/such/folder/out.txt", "x = 1")
+    Traceback (most recent call last):
+        ...
+    ValueError: cannot write '/no/such/folder/out.txt': folder '/no/such/folder' does not exist
     """
     write_atomic_with(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
@@ -26,6 +40,27 @@ def write_atomic_with(path: Path | str, writer: Callable[[str], object]) -> None
 
     If ``writer`` raises, the temporary file is removed and ``path`` is untouched, so an
     output file appears whole or not at all.
+
+    Raises
+    ------
+    ValueError
+        The folder does not exist or cannot be written.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from eha_lti.io import write_atomic_with
+    >>> def failing(tmp):
+    ...     raise RuntimeError("the writer failed half-way")
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder) / "out.txt"
+    ...     write_atomic_with(path, lambda tmp: pathlib.Path(tmp).write_text("first"))
+    ...     try:
+    ...         write_atomic_with(path, failing)
+    ...     except RuntimeError:
+    ...         pass
+    ...     print(path.read_text(), len(list(pathlib.Path(folder).iterdir())))  # untouched
+    first 1
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")

@@ -72,6 +72,18 @@ def as_siso_ss(L: Any) -> control.StateSpace:
         ``L`` is not a python-control LTI system.
     ValueError
         ``L`` is MIMO, discrete-time, or improper.
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti.limit_cycles import as_siso_ss
+    >>> sys = as_siso_ss(control.tf([1.0], [1.0, 1.0]))
+    >>> type(sys).__name__, sys.nstates
+    ('StateSpace', 1)
+    >>> as_siso_ss(control.tf([1.0, 0.0, 0.0], [1.0, 1.0]))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+        ...
+    ValueError: the loop must be proper: ...
     """
     if not isinstance(L, control.LTI):
         raise TypeError(f"the loop must be a python-control LTI system; got {type(L).__name__}")
@@ -88,7 +100,20 @@ def as_siso_ss(L: Any) -> control.StateSpace:
 
 
 def as_df(nonlinearity: Any) -> DFCallable:
-    """A vectorised ``A -> N(A)`` from a callable or a describing-function object."""
+    """A vectorised ``A -> N(A)`` from a callable or a describing-function object.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti.describing import BacklashNonlinearity, backlash_df
+    >>> from eha_lti.limit_cycles import as_df
+    >>> df = as_df(BacklashNonlinearity(0.01))
+    >>> N = df(np.array([0.005, 0.05]))
+    >>> N.dtype, bool(np.allclose(N, backlash_df([0.005, 0.05], 0.01)))
+    (dtype('complex128'), True)
+    >>> as_df(lambda A: 2.0 / A)(np.array([1.0, 4.0])).tolist()
+    [(2+0j), (0.5+0j)]
+    """
     if hasattr(nonlinearity, "describing_function"):
         f = nonlinearity.describing_function
 
@@ -135,6 +160,16 @@ class LimitCycle:
         Equivalent piston amplitude ``(Dp/A)·θm`` [m] (``nan`` outside the actuator).
     config : str
         Configuration name, or ``""``.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import LimitCycle, limit_cycles
+    >>> [cycle] = limit_cycles(EHAParameters(), "mil")
+    >>> isinstance(cycle, LimitCycle), cycle.stable, cycle.loeb_stable
+    (True, True, True)
+    >>> round(cycle.amplitude_over_b, 3), round(cycle.frequency_hz, 3)
+    (2.317, 5.632)
     """
 
     amplitude: float
@@ -150,7 +185,19 @@ class LimitCycle:
     config: str = ""
 
     def as_record(self) -> dict[str, Any]:
-        """JSON record with the CLI's keys."""
+        """JSON record with the CLI's keys.
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> from eha_lti.limit_cycles import limit_cycles
+        >>> record = limit_cycles(EHAParameters(), "mil")[0].as_record()
+        >>> sorted(record)  # doctest: +NORMALIZE_WHITESPACE
+        ['N_imag', 'N_real', 'amplitude', 'amplitude_over_b', 'config', 'frequency_hz',
+         'omega', 'piston_amplitude', 'residual', 'stable']
+        >>> record["config"], round(record["N_real"], 4), round(record["N_imag"], 4)
+        ('mil', 0.5868, -0.3124)
+        """
         return {"config": self.config, "amplitude": self.amplitude,
                 "amplitude_over_b": self.amplitude_over_b, "omega": self.omega,
                 "frequency_hz": self.frequency_hz, "N_real": self.N.real,
@@ -176,6 +223,18 @@ def sweep_response(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any) -> np
     -------
     numpy.ndarray
         Complex, shape ``(len(amplitudes), len(omega))``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.describing import BacklashNonlinearity
+    >>> from eha_lti.limit_cycles import sweep_response
+    >>> L = open_loop(EHAParameters(), "mil", "backlash")
+    >>> H = sweep_response(L, BacklashNonlinearity(0.01), [0.015, 0.02, 0.05],
+    ...                    np.logspace(0, 3, 50))
+    >>> H.shape, H.dtype
+    ((3, 50), dtype('complex128'))
     """
     A = _check_grid("amplitudes", amplitudes)
     w = _check_grid("omega", omega)
@@ -217,6 +276,21 @@ def critical_root_real_parts(L: Any, nonlinearity: Any, amplitude: float, omega:
     (re_up, re_down, others) : tuple of float
         Real part of the critical root at ``N(A(1+ε))`` and at ``N(A(1-ε))`` [1/s], and the
         largest real part of all the other roots at ``N(A)`` [1/s].
+
+    Examples
+    --------
+    A relay of unit height around ``L = 1/(s(s+1)(s+2))``, whose limit cycle is at
+    ``ω = √2`` rad/s and ``A = 4/(6π)``:
+
+    >>> import math
+    >>> import control
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> from eha_lti.limit_cycles import critical_root_real_parts
+    >>> L = control.tf([1.0], [1.0, 3.0, 2.0, 0.0])
+    >>> up, down, others = critical_root_real_parts(L, CoulombNonlinearity(1.0),
+    ...                                             2 / (3 * math.pi), math.sqrt(2))
+    >>> up < 0 < down, round(others, 9)
+    (True, -3.0)
     """
     Lss = as_siso_ss(L)
     df = as_df(nonlinearity)
@@ -237,7 +311,18 @@ def limit_cycle_stable(L: Any, nonlinearity: Any, amplitude: float, omega: float
                        eps: float = 1e-4) -> bool:
     """Frozen-N criterion: the oscillation is stable iff the closed-loop root nearest ``jω``
     moves into ``Re < 0`` when the amplitude grows to ``A(1+ε)`` and into ``Re > 0`` when it
-    shrinks to ``A(1-ε)`` (a perturbed amplitude is pushed back from both sides)."""
+    shrinks to ``A(1-ε)`` (a perturbed amplitude is pushed back from both sides).
+
+    Examples
+    --------
+    >>> import math
+    >>> import control
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> from eha_lti.limit_cycles import limit_cycle_stable
+    >>> L = control.tf([1.0], [1.0, 3.0, 2.0, 0.0])  # 1/(s(s+1)(s+2)) with a unit relay
+    >>> limit_cycle_stable(L, CoulombNonlinearity(1.0), 2 / (3 * math.pi), math.sqrt(2))
+    True
+    """
     re_up, re_down, _ = critical_root_real_parts(L, nonlinearity, amplitude, omega, eps)
     return bool(re_up < 0 < re_down)
 
@@ -248,6 +333,16 @@ def loeb_stable(L: Any, nonlinearity: Any, amplitude: float, omega: float,
     ``∂U/∂A·∂V/∂ω - ∂U/∂ω·∂V/∂A > 0`` (central differences, relative step ``h``).
 
     Valid when all other closed-loop roots are in the left half-plane.
+
+    Examples
+    --------
+    >>> import math
+    >>> import control
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> from eha_lti.limit_cycles import loeb_stable
+    >>> L = control.tf([1.0], [1.0, 3.0, 2.0, 0.0])  # 1/(s(s+1)(s+2)) with a unit relay
+    >>> loeb_stable(L, CoulombNonlinearity(1.0), 2 / (3 * math.pi), math.sqrt(2))
+    True
     """
     Lss = as_siso_ss(L)
     df = as_df(nonlinearity)
@@ -282,6 +377,22 @@ def find_limit_cycles(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any,
     -------
     list of LimitCycle
         Sorted by amplitude; empty when there is none (an answer, not an error).
+
+    Examples
+    --------
+    A relay ``T sign(u)`` around ``L = 1/(s(s+1)(s+2))``: ``L(j√2) = -1/6``, so the
+    limit cycle is at ``ω = √2`` rad/s with ``4T/(πA) = 6``:
+
+    >>> import math
+    >>> import control
+    >>> import numpy as np
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> from eha_lti.limit_cycles import find_limit_cycles
+    >>> L = control.tf([1.0], [1.0, 3.0, 2.0, 0.0])
+    >>> [cycle] = find_limit_cycles(L, CoulombNonlinearity(1.0), np.geomspace(0.01, 10, 200),
+    ...                             np.geomspace(0.1, 10, 400))
+    >>> round(cycle.omega**2, 9), round(cycle.amplitude * 6 * math.pi / 4, 9), cycle.stable
+    (2.0, 1.0, True)
     """
     Lss = as_siso_ss(L)
     df = as_df(nonlinearity)
@@ -361,6 +472,15 @@ class AmplitudeMargins:
         Phase margin [deg] at the gain crossing of smallest |PM|; ``inf`` when none.
     omega_gc : numpy.ndarray
         Its frequency [rad/s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import AmplitudeMargins, backlash_sweep
+    >>> m = backlash_sweep(EHAParameters(), "mil", amplitudes_over_b=[2.0, 10.0])[3]
+    >>> isinstance(m, AmplitudeMargins), m.gm.shape, bool(np.all(m.amplitudes == [0.02, 0.1]))
+    (True, (2,), True)
     """
 
     amplitudes: np.ndarray
@@ -378,6 +498,22 @@ def margins_vs_amplitude(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any
     (phase at -180°), located by linear interpolation in ``log ω``; the whole grid is
     processed as arrays (no loop over amplitudes).  Accuracy is that of the ω grid: use a
     dense one (the tests hold it against ``control.stability_margins`` on ``control.frd``).
+
+    Examples
+    --------
+    A unit relay around ``L = 1/(s(s+1)(s+2))`` has ``N·L = (4/(πA))·L``, whose gain
+    margin is ``6πA/4``:
+
+    >>> import math
+    >>> import control
+    >>> import numpy as np
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> from eha_lti.limit_cycles import margins_vs_amplitude
+    >>> L = control.tf([1.0], [1.0, 3.0, 2.0, 0.0])
+    >>> A = [2 / (3 * math.pi), 4 / (3 * math.pi)]
+    >>> m = margins_vs_amplitude(L, CoulombNonlinearity(1.0), A, np.geomspace(0.1, 10, 2000))
+    >>> np.round(m.gm, 4).tolist(), np.round(m.omega_pc, 4).tolist()
+    ([1.0, 2.0], [1.4142, 1.4142])
     """
     H = sweep_response(L, nonlinearity, amplitudes, omega)
     A = np.asarray(amplitudes, float).ravel()
@@ -424,6 +560,17 @@ def backlash_df_callable(b: float, complex_df: bool = True) -> DFCallable:
     ``complex_df=True``: the full describing function with its phase lag
     (:func:`eha_lti.describing.backlash_df`); ``False``: the paper's real Eq. (4)
     (:func:`eha_lti.describing.Gb`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti.limit_cycles import backlash_df_callable
+    >>> N = backlash_df_callable(0.01)(np.array([0.005, 0.05]))
+    >>> complex(N[0]), round(float(N[1].imag), 4)  # dead zone, then the phase lag
+    (0j, -0.2037)
+    >>> N_real = backlash_df_callable(0.01, complex_df=False)(np.array([0.02]))
+    >>> round(float(N_real[0].real), 12), float(N_real[0].imag)  # Eq. (4)
+    (0.5, 0.0)
     """
     f = describing.backlash_df if complex_df else describing.Gb
     return lambda A: np.asarray(f(np.asarray(A, float), b), complex)
@@ -467,6 +614,19 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     ------
     ValueError
         Unknown config, or ``b = 0`` (no backlash to analyse).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import limit_cycles
+    >>> p = EHAParameters()
+    >>> limit_cycles(p, "conventional")
+    []
+    >>> [cycle] = limit_cycles(p, "mil")
+    >>> round(cycle.amplitude_over_b, 3), round(cycle.omega, 2), round(cycle.piston_amplitude, 9)
+    (2.317, 35.39, 7.8e-06)
+    >>> limit_cycles(p, "mil", complex_df=False)  # the paper's real Gb of Eq. (4): none
+    []
     """
     L = _backlash_loop(params, config)
     A0, w0 = _default_grids(params, L, n_amplitudes, n_omega)
@@ -492,6 +652,14 @@ def backlash_sweep(params: EHAParameters, config: str = "conventional",
     H : numpy.ndarray
         ``N(θm)·L(jω)``, shape ``(len(amplitudes), len(omega))``.
     margins : AmplitudeMargins
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import backlash_sweep
+    >>> A, w, H, m = backlash_sweep(EHAParameters(), "mil")
+    >>> A.shape, w.shape, H.shape, m.gm.shape
+    ((40,), (4000,), (40, 4000), (40,))
     """
     L = _backlash_loop(params, config)
     r = np.geomspace(1.01, 100.0, 40) if amplitudes_over_b is None else np.asarray(
@@ -512,6 +680,17 @@ def smallest_gain_with_limit_cycle(params: EHAParameters, config: str = "convent
     Scans ``factors`` (default 0.1 ... 20, 60 log-spaced values) of ``KposConv``/``KposMIL``
     and refines the first factor with a limit cycle by bisection to 1e-4 relative.  Returns
     ``None`` when no factor in the range gives one.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import smallest_gain_with_limit_cycle
+    >>> p = EHAParameters()
+    >>> smallest_gain_with_limit_cycle(p, "conventional", factors=[2.0]) is None
+    True
+    >>> factor = smallest_gain_with_limit_cycle(p, "conventional", factors=[4.0, 4.05])
+    >>> 4.01 < factor < 4.02
+    True
     """
     import dataclasses
 

@@ -149,6 +149,20 @@ class EHAParameters:
     B_time_domain : bool
         Whether the viscous damping B acts in the time-domain model in addition to
         the Chinniah friction (default True; READING.md variant).
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from eha_lti import EHAParameters
+    >>> p = EHAParameters()
+    >>> p.Kp, p.KposMIL, p.b, p.ginner
+    (41.87, 230000.0, 0.01, 'printed')
+    >>> dataclasses.replace(p, ginner="pi").ginner
+    'pi'
+    >>> EHAParameters(M=-1.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: parameter M [kg] must be a finite number > 0; got -1.0
     """
 
     # --- Table 1: physical parameters -----------------------------------------------------
@@ -210,6 +224,21 @@ class EHAParameters:
             Field name -> value.  Numeric strings are accepted (``"2e8"``).
         base : EHAParameters, optional
             Parameters the values replace (defaults: the paper's values).
+
+        Returns
+        -------
+        EHAParameters
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> p = EHAParameters.from_mapping({"beta_e": "2e8", "ginner": "pi"})
+        >>> p.beta_e, p.ginner
+        (200000000.0, 'pi')
+        >>> EHAParameters.from_mapping({"bet_e": 1.0})
+        Traceback (most recent call last):
+            ...
+        ValueError: unknown parameter 'bet_e'; did you mean beta_e?
         """
         base = cls() if base is None else base
         names = [f.name for f in dataclasses.fields(cls)]
@@ -235,6 +264,17 @@ class EHAParameters:
         ValueError
             The file cannot be read or parsed, has an unknown key, or a value is out
             of range.
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from eha_lti import EHAParameters
+        >>> with tempfile.TemporaryDirectory() as folder:
+        ...     path = pathlib.Path(folder) / "variant.toml"
+        ...     _ = path.write_text("[parameters]\\nb = 0.02\\nginner = 'gain'\\n")
+        ...     p = EHAParameters.from_toml(path)
+        >>> p.b, p.ginner, p.Kp
+        (0.02, 'gain', 41.87)
         """
         path = Path(path)
         try:
@@ -254,6 +294,18 @@ class EHAParameters:
         """Return (and optionally write) the parameters as TOML with units as comments.
 
         The file is written whole or not at all (a temporary file renamed into place).
+
+        Examples
+        --------
+        >>> import pathlib, tempfile
+        >>> from eha_lti import EHAParameters
+        >>> EHAParameters().to_toml().splitlines()[2]
+        'B = 2000.0  # [N·s/m] load viscous damping; Table 1'
+        >>> with tempfile.TemporaryDirectory() as folder:
+        ...     path = pathlib.Path(folder) / "params.toml"
+        ...     _ = EHAParameters(b=0.02).to_toml(path)
+        ...     EHAParameters.from_toml(path) == EHAParameters(b=0.02)
+        True
         """
         lines = ["# eha_lti parameters (SI units); source and unit in each comment", ""]
         for f in dataclasses.fields(self):
@@ -276,7 +328,14 @@ class EHAParameters:
         return out
 
     def readings(self) -> dict[str, Any]:
-        """The reading variants in use, as a dict (for printing above results)."""
+        """The reading variants in use, as a dict (for printing above results).
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> EHAParameters(inner_sign=-1).readings()
+        {'ginner': 'printed', 'inner_sign': -1, 'compliance': 'printed', 'B_time_domain': True}
+        """
         return {name: getattr(self, name)
                 for name in ("ginner", "inner_sign", "compliance", "B_time_domain")}
 
@@ -288,6 +347,15 @@ def field_info() -> list[dict[str, Any]]:
     -------
     list of dict
         One dict per field with keys ``name, default, unit, symbol, source, doc``.
+
+    Examples
+    --------
+    >>> from eha_lti.parameters import field_info
+    >>> info = field_info()
+    >>> len(info), info[0]["name"], info[0]["unit"], info[0]["source"]
+    (33, 'B', 'N·s/m', 'Table 1')
+    >>> next(f for f in info if f["name"] == "b")["source"]
+    'assumed: not in the paper'
     """
     defaults = EHAParameters()
     return [
@@ -299,7 +367,16 @@ def field_info() -> list[dict[str, Any]]:
 
 
 def readings_summary(params: EHAParameters) -> str:
-    """One line naming the reading variants in use and the assumed backlash."""
+    """One line naming the reading variants in use and the assumed backlash.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.parameters import readings_summary
+    >>> print(readings_summary(EHAParameters(ginner="gain")))  # doctest: +NORMALIZE_WHITESPACE
+    readings: ginner=gain, inner_sign=+1, compliance=printed, B_time_domain=True;
+    backlash half-width b=0.01 rad (assumed: not in the paper)
+    """
     r = params.readings()
     return (f"readings: ginner={r['ginner']}, inner_sign={r['inner_sign']:+d}, "
             f"compliance={r['compliance']}, B_time_domain={r['B_time_domain']}; "

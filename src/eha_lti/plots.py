@@ -43,6 +43,24 @@ def amplitude_bode(omega: np.ndarray, H: np.ndarray, amplitudes_over_b: np.ndarr
     dict
         ``figure``, ``axes`` (mag, phase), ``collections`` (two LineCollections),
         ``colorbar``.
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import backlash_sweep
+    >>> from eha_lti.plots import amplitude_bode
+    >>> p = EHAParameters()
+    >>> A, w, H, _ = backlash_sweep(p, "mil", amplitudes_over_b=[1.5, 3.0, 10.0],
+    ...                             omega=np.logspace(0, 3, 200))
+    >>> out = amplitude_bode(w, H, A / p.b)
+    >>> sorted(out), [type(c).__name__ for c in out["collections"]]
+    (['axes', 'collections', 'colorbar', 'figure'], ['LineCollection', 'LineCollection'])
+    >>> len(out["collections"][0].get_segments())  # one curve per amplitude
+    3
+    >>> plt.close(out["figure"])
     """
     plt = _pyplot()
     from matplotlib.collections import LineCollection
@@ -101,6 +119,27 @@ def nyquist_with_locus(omega: np.ndarray, L_jw: np.ndarray, amplitudes: np.ndarr
     -------
     dict
         ``figure``, ``axes``, ``nyquist`` (Line2D), ``locus`` (PathCollection), ``cycles``.
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.limit_cycles import backlash_df_callable, limit_cycles
+    >>> from eha_lti.loops import frequency_response
+    >>> from eha_lti.plots import nyquist_with_locus
+    >>> p = EHAParameters()
+    >>> w = np.logspace(0, 3, 300)
+    >>> A = p.b * (1 + np.logspace(-2, 2, 50))
+    >>> L_jw = frequency_response(open_loop(p, "mil", "backlash"), w)
+    >>> out = nyquist_with_locus(w, L_jw, A, backlash_df_callable(p.b)(A),
+    ...                          limit_cycles(p, "mil"), b=p.b)
+    >>> type(out["nyquist"]).__name__, type(out["locus"]).__name__, len(out["cycles"])
+    ('Line2D', 'PathCollection', 1)
+    >>> out["locus"].get_offsets().shape  # one point of -1/N per amplitude
+    (50, 2)
+    >>> plt.close(out["figure"])
     """
     plt = _pyplot()
     if ax is None:
@@ -144,6 +183,23 @@ def margins_vs_amplitude_plot(m: AmplitudeMargins, b: float, ax: Any = None,
     -------
     dict
         ``figure``, ``axes`` (gm, pm), ``lines``.
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.limit_cycles import backlash_sweep
+    >>> from eha_lti.plots import margins_vs_amplitude_plot
+    >>> p = EHAParameters()
+    >>> m = backlash_sweep(p, "mil", amplitudes_over_b=[1.5, 3.0, 10.0])[3]
+    >>> out = margins_vs_amplitude_plot(m, p.b, label="mil")
+    >>> [line.get_label() for line in out["lines"]]
+    ['mil', 'mil']
+    >>> np.round(out["lines"][0].get_xdata(), 9).tolist()  # θm/b
+    [1.5, 3.0, 10.0]
+    >>> plt.close(out["figure"])
     """
     plt = _pyplot()
     if ax is None:
@@ -166,7 +222,25 @@ def margins_vs_amplitude_plot(m: AmplitudeMargins, b: float, ax: Any = None,
 
 def sweep_figure(params: Any, config: str = "conventional", complex_df: bool = True
                  ) -> Any:
-    """The ``eha-lti sweep`` figure: Bode family, Nyquist with locus, margins vs amplitude."""
+    """The ``eha-lti sweep`` figure: Bode family, Nyquist with locus, margins vs amplitude.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.plots import sweep_figure
+    >>> fig = sweep_figure(EHAParameters(), "mil")
+    >>> type(fig).__name__, len(fig.axes)  # five plots and two colour bars
+    ('Figure', 7)
+    >>> fig.axes[0].get_title()
+    'mil: N(θm)·L(jω), complex DF'
+    >>> plt.close(fig)
+    """
     plt = _pyplot()
     from .limit_cycles import backlash_df_callable, backlash_sweep, limit_cycles
     from .loops import frequency_response, open_loop
@@ -209,6 +283,20 @@ def simulation_figure(results: list[Any], axes: Any = None) -> Any:
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.plots import simulation_figure
+    >>> from eha_lti.simulate import simulate
+    >>> runs = [simulate(EHAParameters(), c, "step:1e-4", duration=0.05)
+    ...         for c in ("conventional", "mil")]
+    >>> fig = simulation_figure(runs)
+    >>> len(fig.axes), [line.get_label() for line in fig.axes[0].get_lines()]
+    (3, ['demand xd', 'original controller', 'multiple inner loop'])
+    >>> plt.close(fig)
     """
     plt = _pyplot()
     if axes is None:
@@ -242,6 +330,19 @@ def step_figure(params: Any, configs: tuple[str, ...] = ("conventional", "mil"),
     -------
     dict
         ``figure``, ``axes``, ``lines`` and ``metrics`` (config -> StepMetrics or None).
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import matplotlib.pyplot as plt
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.plots import step_figure
+    >>> out = step_figure(EHAParameters(), ("conventional",), t_final=0.5)
+    >>> sorted(out), type(out["metrics"]["conventional"]).__name__
+    (['axes', 'figure', 'lines', 'metrics'], 'StepMetrics')
+    >>> out["lines"][0].get_label()
+    'conventional: rise 78.0 ms, overshoot 0.1 %, ss error 0.0e+00'
+    >>> plt.close(out["figure"])
     """
     import control
 

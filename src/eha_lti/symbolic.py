@@ -46,6 +46,7 @@ __all__ = [
     "to_transfer_function",
     "g3_high_gain_limit",
     "gbcomp_high_gain_limit",
+    "CUTS_BY_CONFIG",
 ]
 
 s = sp.Symbol("s")
@@ -75,6 +76,17 @@ def transfer_functions(ginner: str = "printed") -> dict[str, sp.Expr]:
     compliance symbol ``C``), ``GMech``, ``Gcs`` (Eq. 26), ``G3`` (Eq. 19), ``Ginner``
     (Eq. 25, per ``ginner``), ``Gbcomp`` (Eq. 22), ``Gbcomp_simplified`` (Eq. 23),
     ``Dcouple`` (Eq. 21).  ``Gb`` is the backlash gain symbol.
+
+    Examples
+    --------
+    >>> from eha_lti.symbolic import transfer_functions
+    >>> tfs = transfer_functions()
+    >>> tfs["G1"], tfs["Gcs"]
+    (1/(Lc*s + Rc), KI/s + Kp)
+    >>> tfs["Ginner"]
+    (-Kinner*s + Pinner)/s
+    >>> transfer_functions("gain")["Ginner"]
+    Kinner
     """
     S = _S
     G1 = 1 / (S["Lc"] * s + S["Rc"])  # Eq. (14)
@@ -109,6 +121,13 @@ class SymbolicLoop:
         Input symbols (``xd`` or ``omega_d``, ``TDB``, ``Ppipe``, and a cut's injected signal).
     position : bool
         Whether the third unknown is x (True) or ẋ.
+
+    Examples
+    --------
+    >>> from eha_lti.symbolic import SymbolicLoop, _loop_equations
+    >>> loop = _loop_equations("conventional", "printed", None)  # Figs. 9-10, no cut
+    >>> isinstance(loop, SymbolicLoop), loop.matrix.shape, loop.inputs, loop.position
+    (True, (3, 3), (xd, TDB, Ppipe), True)
     """
 
     matrix: sp.Matrix
@@ -185,6 +204,13 @@ def characteristic_polynomial(config: str = "mil", ginner: str = "printed") -> s
     Its roots are the closed-loop poles; its degree is the loop order (5 for ``"speed"``,
     6 for ``"conventional"``, 7 for ``"mil"`` with an integrating Ginner).  The unknowns are
     positions (see :func:`_loop_equations`), so integrator modes are kept.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from eha_lti.symbolic import characteristic_polynomial, s
+    >>> [sp.degree(characteristic_polynomial(c), s) for c in ("speed", "mil")]
+    [5, 7]
     """
     _check_symbolic(config, None, ginner)
     matrix = _loop_equations(config, ginner, None).matrix.copy()
@@ -204,6 +230,17 @@ def closed_loop_tf(config: str = "mil", output: str = "x", input: str | None = N
 
     ``output`` is one of ``omega_m``, ``F``, ``xdot``, ``x``; ``input`` one of ``xd``
     (``omega_d`` for ``"speed"``), ``TDB``, ``Ppipe``.  Minimal (cancelled) rational form.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.symbolic import closed_loop_tf, to_transfer_function
+    >>> expr = closed_loop_tf("conventional", "x")
+    >>> g = to_transfer_function(expr, EHAParameters(), "conventional", inputs="xd", outputs="x")
+    >>> g.input_labels, g.output_labels, round(float(g.dcgain()), 9)
+    (['xd'], ['x'], 1.0)
+    >>> len(g.den[0][0]) - 1  # sixth order, as loops.closed_loop(p, "conventional")
+    6
     """
     _check_symbolic(config, None, ginner)
     loop = _loop_equations(config, ginner, None)
@@ -238,6 +275,17 @@ def open_loop_tf(config: str = "mil", cut: str = "backlash", ginner: str = "prin
     """Open loop ``L`` at ``cut`` (loop closes as ``1 + L = 0``), as in :func:`loops.open_loop`.
 
     For ``cut="backlash"``, ``L = -θm/θp`` without the backlash gain ``N``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.symbolic import open_loop_tf, to_transfer_function
+    >>> p = EHAParameters()
+    >>> L = to_transfer_function(open_loop_tf("conventional", "position"), p, "conventional")
+    >>> L_numeric = open_loop(p, "conventional", "position")
+    >>> bool(np.isclose(complex(L(1j)), complex(L_numeric(1j)), rtol=1e-9, atol=0))
+    True
     """
     _check_symbolic(config, cut, ginner)
     loop = _loop_equations(config, ginner, cut)
@@ -254,7 +302,18 @@ def open_loop_tf(config: str = "mil", cut: str = "backlash", ginner: str = "prin
 
 def substitutions(params: EHAParameters, config: str = "mil", N: float = 1.0,
                   Gb: float | None = None) -> dict[sp.Symbol, float]:
-    """Map every symbol to its value in ``params`` (``Kpos`` per ``config``, ``C`` per reading)."""
+    """Map every symbol to its value in ``params`` (``Kpos`` per ``config``, ``C`` per reading).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.symbolic import SYMBOLS, substitutions
+    >>> sub = substitutions(EHAParameters(), "mil")
+    >>> len(sub), float(sub[SYMBOLS["Kpos"]]), sub[SYMBOLS["sigma"]]
+    (25, 230000.0, 1)
+    >>> float(sub[SYMBOLS["C"]])  # x0/βe, compliance="printed"
+    6.457142857142857e-10
+    """
     p = params
     values = {n: getattr(p, n) for n in ("B M A x0 L beta_e xi Dp Rc Lc Kc Kw Kpvisc Kfric "
                                          "Jpm Kp KI Kinner Pinner KB").split()}
@@ -271,6 +330,15 @@ def to_transfer_function(expr: sp.Expr, params: EHAParameters, config: str = "mi
 
     Substitution happens before expansion, at 30 significant digits, so coefficients come out
     as accurate as double precision allows.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.symbolic import to_transfer_function, transfer_functions
+    >>> g = to_transfer_function(transfer_functions()["G1"], EHAParameters(),
+    ...                          inputs="V_net", outputs="I_c", name="G1")
+    >>> g.input_labels, g.output_labels, complex(g(0))
+    (['V_net'], ['I_c'], (2+0j))
     """
     num, den = sp.fraction(sp.together(expr.subs(substitutions(params, config, N))))
     pn, pd = sp.Poly(sp.expand(num), s), sp.Poly(sp.expand(den), s)
@@ -288,6 +356,12 @@ def g3_high_gain_limit() -> dict[str, sp.Expr]:
     dict
         ``G3``: ``lim G3`` (= 1); ``TDB_path``: ``lim G2/(1 + Gcs Kc G1 G2)`` (= 0), the
         transfer from the dead-band torque to ωm of Eq. (18).
+
+    Examples
+    --------
+    >>> from eha_lti.symbolic import g3_high_gain_limit
+    >>> g3_high_gain_limit()
+    {'G3': 1, 'TDB_path': 0}
     """
     tfs = transfer_functions()
     open_speed = tfs["Gcs"] * _S["Kc"] * tfs["G1"] * tfs["G2"]
@@ -297,7 +371,18 @@ def g3_high_gain_limit() -> dict[str, sp.Expr]:
 
 
 def gbcomp_high_gain_limit(ginner: str = "printed") -> dict[str, sp.Expr]:
-    """Eq. (22) -> Eq. (23): ``lim_{Kp->∞} Gb/(1 - Ginner G3)`` and ``Gb/(1 - Ginner)``."""
+    """Eq. (22) -> Eq. (23): ``lim_{Kp->∞} Gb/(1 - Ginner G3)`` and ``Gb/(1 - Ginner)``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from eha_lti.symbolic import gbcomp_high_gain_limit
+    >>> lim = gbcomp_high_gain_limit()
+    >>> lim["limit"]
+    Gb*s/(Kinner*s - Pinner + s)
+    >>> sp.simplify(lim["limit"] - lim["Eq23"])
+    0
+    """
     tfs = transfer_functions(ginner)
     return {"limit": sp.cancel(sp.limit(tfs["Gbcomp"], _S["Kp"], sp.oo)),
             "Eq23": tfs["Gbcomp_simplified"]}

@@ -59,6 +59,15 @@ def G1(params: EHAParameters) -> control.TransferFunction:
     """Motor armature admittance, Eq. (14) of [1]: ``G1 = 1/(Lc s + Rc)`` [A/V].
 
     Input ``V_net`` = ``V_c - Kω·ωm`` [V], output ``I_c`` [A] (Eq. (13)).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.G1(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['V_net'], ['I_c'])
+    >>> complex(g(0))  # 1/Rc [A/V]
+    (2+0j)
     """
     return _tf([1.0], [params.Lc, params.Rc], "V_net", "I_c", "G1")  # Eq. (14)
 
@@ -77,6 +86,15 @@ def G2(params: EHAParameters) -> control.TransferFunction:
 
     Input ``T_net`` = ``Kc G1 V_c - TDB - (Dp/A) F - 2 Dp Ppipe`` [N·m] (Eq. (16)),
     output ``omega_m`` [rad/s].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.G2(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['T_net'], ['omega_m'])
+    >>> round(complex(g(0)).real, 4)  # Rc/(Rc (Kpvisc + Kfric) + Kc Kω) [rad/(s·N·m)]
+    0.8331
     """
     return _tf([params.Lc, params.Rc], _motor_den(params), "T_net", "omega_m", "G2")  # Eq. (17)
 
@@ -86,6 +104,17 @@ def hydraulic_compliance(params: EHAParameters) -> float:
 
     ``params.compliance == "printed"`` gives ``x0/βe`` (Eq. (12) as printed, Eq. (11) with its
     compliance term); ``"chambers"`` gives ``x0/(2βe)``, the chambers of Eqs. (5)-(6) alone.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from eha_lti import EHAParameters, transfer
+    >>> p = EHAParameters()
+    >>> transfer.hydraulic_compliance(p) == p.x0 / p.beta_e
+    True
+    >>> chambers = dataclasses.replace(p, compliance="chambers")
+    >>> transfer.hydraulic_compliance(chambers) == p.x0 / (2 * p.beta_e)
+    True
     """
     factor = 1.0 if params.compliance == "printed" else 0.5
     return factor * params.x0 / params.beta_e
@@ -96,6 +125,15 @@ def Gcylinder(params: EHAParameters) -> control.TransferFunction:
 
     ``Gcylinder = F/(Q_L - A ẋ) = 1/((x0/(2βe)) s + L/(2A))``.  Input ``Q_c`` [m³/s],
     output ``F`` [N].  Independent of the ``compliance`` reading (Eq. (10) is unambiguous).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.Gcylinder(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['Q_c'], ['F'])
+    >>> round(complex(g(0)).real)  # 2A/L [N·s/m³]
+    2020000000
     """
     return _tf([1.0], [params.x0 / (2 * params.beta_e), params.L / (2 * params.A)],
                "Q_c", "F", "Gcylinder")  # Eq. (10)
@@ -107,6 +145,16 @@ def GH(params: EHAParameters) -> control.TransferFunction:
     ``GH = 1/(C s + (L/2 + ξ)/A)`` with ``C = x0/βe`` (``compliance="printed"``, default) or
     ``C = x0/(2βe)`` (``compliance="chambers"``); ``F = GH·(Dp ωp - A ẋ - 2ξ Ppipe)``.
     Input ``Q_net`` [m³/s], output ``F`` [N].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> p = EHAParameters()
+    >>> g = transfer.GH(p)
+    >>> g.input_labels, g.output_labels
+    (['Q_net'], ['F'])
+    >>> bool(g.den[0][0][0] == p.x0 / p.beta_e)  # compliance="printed": C = x0/βe
+    True
     """
     return _tf([1.0], [hydraulic_compliance(params), (params.L / 2 + params.xi) / params.A],
                "Q_net", "F", "GH")  # Eq. (12)
@@ -117,6 +165,15 @@ def GMech(params: EHAParameters) -> control.TransferFunction:
 
     Input ``F`` [N], output ``x`` [m].  Eq. (7) prints no B; the linear model uses Table 1's
     B as the load damping (READING.md).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.GMech(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['F'], ['x'])
+    >>> sorted(float(p.real) for p in g.poles())  # -B/M and the integrator [1/s]
+    [-100.0, 0.0]
     """
     return _tf([1.0], [params.M, params.B, 0.0], "F", "x", "GMech")
 
@@ -125,6 +182,15 @@ def Gcs(params: EHAParameters) -> control.TransferFunction:
     """Motor-speed PI controller, Eq. (26) of [1]: ``Gcs = Kp + KI/s`` [V·s/rad].
 
     Input ``e_omega`` = ``ωd - ωm`` [rad/s], output ``V_c`` [V].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.Gcs(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['e_omega'], ['V_c'])
+    >>> complex(g(1j))  # Kp - j KI at 1 rad/s
+    (41.87-100.488j)
     """
     return _tf([params.Kp, params.KI], [1.0, 0.0], "e_omega", "V_c", "Gcs")  # Eq. (26)
 
@@ -134,6 +200,15 @@ def speed_open_loop(params: EHAParameters) -> tuple[np.ndarray, np.ndarray]:
 
     ``Gcs·Kc·G1·G2 = Kc(Kp s + KI)/(s·[(Lc s + Rc)(Jpm s + Kv) + Kc Kω])``,
     ``Kv = Kpvisc + Kfric``.  Coefficients in descending powers of s.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> num, den = transfer.speed_open_loop(EHAParameters())
+    >>> num.tolist(), den.size
+    ([41.87, 100.488], 4)
+    >>> float(den[-1])  # the PI's integrator: no constant term
+    0.0
     """
     num = params.Kc * np.array([params.Kp, params.KI])
     den = _pm([1.0, 0.0], _motor_den(params))
@@ -141,7 +216,15 @@ def speed_open_loop(params: EHAParameters) -> tuple[np.ndarray, np.ndarray]:
 
 
 def g3_polynomials(params: EHAParameters) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of G3, Eq. (19)."""
+    """Numerator and denominator of G3, Eq. (19).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> num, den = transfer.g3_polynomials(EHAParameters())
+    >>> num.tolist(), [f"{c:.4g}" for c in den]
+    ([41.87, 100.488], ['6.4e-06', '0.0008016', '42.47', '100.5'])
+    """
     num, den = speed_open_loop(params)
     return num, _pa(den, num)
 
@@ -154,6 +237,15 @@ def G3(params: EHAParameters) -> control.TransferFunction:
 
     Input ``omega_d`` [rad/s], output ``omega_m`` [rad/s].  This is the speed loop alone,
     without the load torque (the paper's Eq. (18) treats that as a disturbance).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.G3(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['omega_d'], ['omega_m'])
+    >>> round(float(g.dcgain()), 12), bool(all(g.poles().real < 0))
+    (1.0, True)
     """
     num, den = g3_polynomials(params)
     return _tf(num, den, "omega_d", "omega_m", "G3")  # Eq. (19)
@@ -164,6 +256,16 @@ def ginner_polynomials(params: EHAParameters) -> tuple[np.ndarray, np.ndarray]:
 
     ``"printed"``: ``(Pinner - Kinner s)/s``; ``"pi"``: ``(Kinner s + Pinner)/s``;
     ``"gain"``: ``Kinner``.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from eha_lti import EHAParameters, transfer
+    >>> p = EHAParameters()
+    >>> [a.tolist() for a in transfer.ginner_polynomials(p)]
+    [[-0.9, 100.0], [1.0, 0.0]]
+    >>> [a.tolist() for a in transfer.ginner_polynomials(dataclasses.replace(p, ginner="gain"))]
+    [[0.9], [1.0]]
     """
     if params.ginner == "printed":
         return np.array([-params.Kinner, params.Pinner]), np.array([1.0, 0.0])  # Eq. (25)
@@ -179,6 +281,15 @@ def Ginner(params: EHAParameters) -> control.TransferFunction:
     ``Kinner + Pinner/s`` (a lost "+"); ``"gain"``: ``Kinner``, which is what Eq. (24),
     ``0 < Ginner < 1``, suggests.  Input ``e_inner`` = ``ωm - (A/Dp) ẋ`` [rad/s], output
     ``omega_inner`` [rad/s]; it enters ωd with ``params.inner_sign`` (+1 in the paper).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> g = transfer.Ginner(EHAParameters())
+    >>> g.input_labels, g.output_labels
+    (['e_inner'], ['omega_inner'])
+    >>> complex(g(100j))  # (Pinner - Kinner s)/s at s = 100j
+    (-0.9-1j)
     """
     num, den = ginner_polynomials(params)
     return _tf(num, den, "e_inner", "omega_inner", "Ginner")
@@ -207,6 +318,21 @@ def Gbcomp(params: EHAParameters, Gb: float, simplified: bool = False
     ------
     ValueError
         ``Gb`` complex or non-finite.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, transfer
+    >>> p = EHAParameters()
+    >>> g = transfer.Gbcomp(p, 0.5)
+    >>> g.input_labels, g.output_labels
+    (['omega_m'], ['omega_p'])
+    >>> g23 = transfer.Gbcomp(p, 0.5, simplified=True)  # 0.5 s/((1 + Kinner) s - Pinner)
+    >>> [round(float(z.real), 2) for z in g23.poles()]
+    [52.63]
+    >>> transfer.Gbcomp(p, 0.5 + 0.1j)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+        ...
+    ValueError: Gb must be a real backlash gain (Eq. (4)); got (0.5+0.1j)...
     """
     gain = _check_gain(Gb)
     gn, gd = ginner_polynomials(params)
@@ -236,6 +362,22 @@ def Dcouple(params: EHAParameters, Gb: float, rolloff: float | None = None
     ------
     ValueError
         ``Gb`` zero, complex or non-finite; Ginner identically zero; ``rolloff`` not > 0.
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti import EHAParameters, transfer
+    >>> p = EHAParameters()
+    >>> d = transfer.Dcouple(p, 0.5)
+    >>> d.input_labels, d.output_labels
+    (['x'], ['omega_couple'])
+    >>> len(d.num[0][0]) - len(d.den[0][0])  # improper: numerator degree 3 above
+    3
+    >>> d_proper = transfer.Dcouple(p, 0.5, rolloff=1e-4)
+    >>> control.ss(d_proper).nstates
+    6
+    >>> round(abs(complex(d_proper(10j))) / abs(complex(d(10j))), 4)  # unchanged at 10 rad/s
+    1.0
     """
     gain = _check_gain(Gb)
     if gain == 0.0:
