@@ -109,6 +109,37 @@ def test_Gb_matches_printed_eq4_in_50_digits(b: float) -> None:
     np.testing.assert_allclose(Gb(theta, b), expected, rtol=1e-14, atol=0)
 
 
+@pytest.mark.parametrize("b", B_VALUES)
+def test_Gb_accuracy_across_the_series_switch(b: float) -> None:
+    # psi - sin(psi) comes from its Taylor series below psi = 2 and from the algebraic
+    # sin(psi) = 4 (2b - t) sqrt(b (t - b)) / t**2 above it.  Switching at psi = 1 would cost
+    # up to 2e-15 just above it (psi - sin psi = 0.16 there amplifies the few-ulp error of
+    # sin); at 2 the worst on this grid is 7.2e-16 (measured), so 1.2e-15.
+    psi = np.linspace(0.5, 3.5, 601)
+    theta = b * (1 + np.tan(psi / 4) ** 2)  # psi = 4 atan(sqrt((theta - b)/b))
+    expected = np.array([float(eq4_mp(t, b)) for t in theta])
+    np.testing.assert_allclose(Gb(theta, b), expected, rtol=1.2e-15, atol=0)
+
+
+def test_blocked_evaluation_is_elementwise() -> None:
+    # backlash_df works in blocks of 2**16 amplitudes: a shuffled array spanning several
+    # blocks (dead zone included) gives, bit for bit, what each amplitude gives alone; the
+    # dead zone is +0 (no sign bit) in both parts; Gb is the real part exactly.
+    b = 0.01
+    rng = np.random.default_rng(3)
+    A = rng.permutation(b * np.geomspace(0.5, 1e6, 3 * 2**16 + 6))
+    N = backlash_df(A, b)
+    pieces = np.concatenate([backlash_df(A[i:i + 1000], b) for i in range(0, A.size, 1000)])
+    np.testing.assert_array_equal(N, pieces)
+    assert all(complex(backlash_df(a, b)) == complex(n) for a, n in zip(A[:50], N[:50],
+                                                                        strict=True))
+    np.testing.assert_array_equal(backlash_df(A.reshape(3, -1), b), N.reshape(3, -1))
+    np.testing.assert_array_equal(Gb(A, b), N.real)
+    dead = A <= b
+    assert dead.any() and np.all(N[dead] == 0)
+    assert not np.signbit(N.real[dead]).any() and not np.signbit(N.imag[dead]).any()
+
+
 def test_Gb_matches_printed_eq4_in_double_where_well_conditioned() -> None:
     # Eq. (4) evaluated literally in double precision, away from the dead-zone edge where
     # it cancels (here 2b/theta - 1 <= 0.98): rtol 1e-12.
@@ -291,6 +322,94 @@ def test_numerical_df_warmup_and_order_independence() -> None:
     # the summation order of the BLAS projection, 1 ulp).
     reverse = numerical_df(PlayOperator(b), A[::-1], n_points=128)
     np.testing.assert_allclose(reverse, warm1[::-1], rtol=0, atol=1e-15)
+
+
+class _StepOnly:
+    """A stateful element seen only through initial_state/step: the generic loop."""
+
+    def __init__(self, element) -> None:
+        self.element = element
+
+    def initial_state(self, shape):
+        return self.element.initial_state(shape)
+
+    def step(self, u, state):
+        return self.element.step(u, state)
+
+
+def _exact_projection(element, A: np.ndarray, n: int, warmup: int) -> np.ndarray:
+    """numerical_df by the step loop, the sums exactly rounded (math.fsum)."""
+    theta = 2 * np.pi * (np.arange(n) + 0.5) / n
+    s, c = np.sin(theta), np.cos(theta)
+    state = element.initial_state(A.shape)
+    Y = np.empty((A.size, n))
+    for period in range(warmup + 1):
+        for j in range(n):
+            y, state = element.step(A * s[j], state)
+            if period == warmup:
+                Y[:, j] = y
+    b1 = np.array([math.fsum(row * s) for row in Y])
+    a1 = np.array([math.fsum(row * c) for row in Y])
+    return ((2.0 / n) * b1 + 1j * (2.0 / n) * a1) / A
+
+
+@pytest.mark.parametrize("element", [PlayOperator(0.01), BacklashNonlinearity(0.01, k=2.5)],
+                         ids=["play", "backlash_k2.5"])
+@pytest.mark.parametrize("n_points, warmup", [(4, 0), (7, 1), (256, 1), (256, 3)])
+def test_numerical_df_fast_path_matches_step_loop(element, n_points: int, warmup: int) -> None:
+    # PlayOperator and BacklashNonlinearity have a compiled harmonic_sums: the same samples,
+    # play and projection as the generic step loop (which sums through BLAS); the compiled
+    # sums are compensated (Kahan).  Measured: fast vs loop 1.3e-15 (k = 2.5, n = 256),
+    # fast vs the exactly rounded sums 4.4e-16; tolerances 1e-15 k and 4e-16 k.
+    b = 0.01
+    k = getattr(element, "k", 1.0)
+    A = np.concatenate([b * np.array([0.2, 1.0]), b * np.geomspace(1.001, 1e3, 300), [1e3]])
+    fast = numerical_df(element, A, n_points=n_points, warmup_periods=warmup)
+    loop = numerical_df(_StepOnly(element), A, n_points=n_points, warmup_periods=warmup)
+    np.testing.assert_allclose(fast, loop, rtol=0, atol=1e-15 * k)
+    exact = _exact_projection(element, A, n_points, warmup)
+    np.testing.assert_allclose(fast, exact, rtol=0, atol=4e-16 * k)
+    np.testing.assert_array_equal(fast[:2], 0)  # dead zone: the play never moves
+    shaped = numerical_df(element, A[2:302].reshape(20, 15), n_points=n_points,
+                          warmup_periods=warmup)
+    np.testing.assert_array_equal(shaped.reshape(-1), fast[2:302])
+
+
+def test_numerical_df_fast_path_is_used_and_declined_by_subclasses(monkeypatch) -> None:
+    b = 0.01
+    A = b * np.linspace(1.5, 30, 12)
+    reference = numerical_df(_StepOnly(PlayOperator(b)), A)
+
+    def no_step(self, u, state):
+        raise AssertionError("the step loop ran")
+
+    with monkeypatch.context() as m:  # the compiled path never calls step
+        m.setattr(PlayOperator, "step", no_step)
+        np.testing.assert_allclose(numerical_df(PlayOperator(b), A), reference, atol=1e-15)
+
+    class DoubledPlay(PlayOperator):  # overrides step: the compiled play would be wrong
+        def step(self, u, state):
+            y, state = super().step(u, state)
+            return 2 * y, state
+
+    assert DoubledPlay(b).harmonic_sums(A, np.ones(4), np.ones(4), 1) is NotImplemented
+    np.testing.assert_allclose(numerical_df(DoubledPlay(b), A), 2 * reference, atol=1e-15)
+
+
+def test_numerical_df_checks_the_hook_output() -> None:
+    class Declines(PlayOperator):
+        def harmonic_sums(self, amplitudes, sin_theta, cos_theta, warmup_periods):
+            return NotImplemented
+
+    class WrongShape(PlayOperator):
+        def harmonic_sums(self, amplitudes, sin_theta, cos_theta, warmup_periods):
+            return np.zeros(amplitudes.size + 1), np.zeros(amplitudes.size + 1)
+
+    A = np.array([0.02, 0.05])
+    np.testing.assert_allclose(numerical_df(Declines(0.01), A),
+                               numerical_df(_StepOnly(PlayOperator(0.01)), A), atol=1e-15)
+    with pytest.raises(ValueError, match=r"output of nonlinearity must have the shape"):
+        numerical_df(WrongShape(0.01), A)
 
 
 def test_numerical_df_exact_for_polynomials() -> None:

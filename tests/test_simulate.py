@@ -159,6 +159,109 @@ def test_nlsys_route_agrees_with_kernel_with_backlash():
         assert np.max(np.abs(y - ref)) < 1e-5 * np.max(np.abs(ref)), name
 
 
+@pytest.mark.parametrize("config", ["conventional", "mil"])
+def test_nlsys_route_agrees_with_kernel_all_nonlinearities(config):
+    # Every nonlinearity on.  The nlsys RHS treats a stuck motor/load as at rest (velocity 0
+    # in the RHS and outputs, the residual relaxed with STICK_TAU), as simulate() sets it, so
+    # the routes agree: measured 5e-6 (conventional) and 1.2e-5 (MIL) of the peak of x, and
+    # 6e-7 / 8e-6 of theta_m, at rtol 1e-8.  With the old creeping stick (the velocity only
+    # frozen inside the Karnopp band) they were 2.7e-3 and 3.9e-3 apart in x.
+    r = simulate(BASE, config, "sine:1e-4:5", duration=0.2, output_dt=1e-4)
+    sys = nonlinear_iosystem(BASE, config)
+    resp = control.input_output_response(
+        sys, r.t, r.xd, initial_state(BASE),
+        solve_ivp_kwargs={"rtol": 1e-8, "atol": 1e-12, "max_step": 1e-3})
+    for name in ("x", "theta_m"):
+        y = resp.outputs[sys.output_labels.index(name)]
+        ref = getattr(r, name)
+        assert np.max(np.abs(y - ref)) < 1e-4 * np.max(np.abs(ref)), name
+
+
+def test_rhs_ode_treats_stuck_bodies_as_at_rest():
+    from eha_lti import _kernel as k
+    from eha_lti.simulate import _pack
+
+    prm, flags = _pack(BASE, "conventional", Nonlinearities())
+    s = initial_state(BASE, theta_m0=0.004)  # motor inside the free play, all at rest
+    s[k.S_WM], s[k.S_V] = 4e-4, 5e-7  # residual velocities inside both Karnopp bands
+    e, stuck_m, stuck_l = k.stuck_at_rest(s, prm, flags)
+    assert (stuck_m, stuck_l) == (1, 1) and e[k.S_WM] == 0.0 and e[k.S_V] == 0.0
+    ds = k.rhs_ode(s, 0.0, prm, flags)
+    assert ds[k.S_TM] == 0.0 and ds[k.S_X] == 0.0 and ds[k.S_TP] == 0.0  # no creep
+    assert ds[k.S_WM] == -s[k.S_WM] / k.STICK_TAU and ds[k.S_V] == -s[k.S_V] / k.STICK_TAU
+    sys = nonlinear_iosystem(BASE, "conventional")
+    y = sys.output(0.0, s, [0.0])
+    assert y[sys.output_labels.index("xdot")] == 0.0
+    assert y[sys.output_labels.index("omega_m")] == 0.0
+    s[k.S_P1] = 2 * BASE.a3 / BASE.A  # twice the static friction: the load breaks away
+    ds = k.rhs_ode(s, 0.0, prm, flags)
+    assert ds[k.S_X] == s[k.S_V] and ds[k.S_V] > 0
+
+
+@pytest.mark.parametrize("config", ["conventional", "mil"])
+def test_kernel_equals_array_functions_step_by_step(config):
+    # run() keeps the state in local variables; the array functions (used by rhs_ode and the
+    # nlsys route) wrap the same scalar cores.  An RK4 loop written here with the array
+    # functions must reproduce run() to the last bit, through contact changes and stick
+    # decisions.
+    from eha_lti import _kernel as k
+    from eha_lti.simulate import _bounds, _pack
+
+    nl = Nonlinearities()
+    prm, flags = _pack(BASE, config, nl)
+    dt, n = 1e-5, 1500
+    s = initial_state(BASE, nl, theta_m0=0.004)
+    xd = 1e-4 * np.sin(2 * np.pi * 50 * np.arange(2 * n + 1) * (0.5 * dt))
+    out = np.zeros((k.N_OUT, n + 1))
+    status, _, _ = k.run(prm, flags, s, xd, dt, n, 1, _bounds(BASE), out, np.zeros(k.N_STATE))
+    assert status == k.OK
+    ref = np.zeros_like(out)
+    s = s.copy()
+    b = BASE.b
+    n_ode = k.N_ODE
+    stuck_m = k.motor_sticks(s, dt, prm, flags)
+    if stuck_m:
+        s[k.S_WM] = 0.0
+    stuck_l = k.load_sticks(s, dt, prm, flags)
+    if stuck_l:
+        s[k.S_V] = 0.0
+    k.outputs(s, 0.0, xd[0], prm, flags, ref, 0)
+    contacts, sticks = set(), set()
+    for j in range(n):
+        c = k.contact(s, prm, flags)
+        contacts.add(c)
+        sticks.add((stuck_m, stuck_l))
+        ks = []
+        stage = s.copy()
+        for h, x_d in ((0.0, xd[2 * j]), (0.5 * dt, xd[2 * j + 1]), (0.5 * dt, xd[2 * j + 1]),
+                       (dt, xd[2 * j + 2])):
+            if ks:
+                stage[:n_ode] = s[:n_ode] + h * ks[-1][:n_ode]
+            d = np.zeros(k.N_STATE)
+            k.rhs(stage, x_d, c, stuck_m, stuck_l, prm, flags, d)
+            ks.append(d)
+        new = s.copy()
+        new[:n_ode] = s[:n_ode] + dt / 6.0 * (ks[0][:n_ode] + 2.0 * ks[1][:n_ode]
+                                              + 2.0 * ks[2][:n_ode] + ks[3][:n_ode])
+        tp = min(max(s[k.S_TP], new[k.S_TM] - b), new[k.S_TM] + b)
+        dvol = BASE.Dp * ((tp - s[k.S_TP]) - c * (new[k.S_TM] - s[k.S_TM]))
+        if dvol != 0.0:
+            V1, V2 = k.chamber_volumes(new[k.S_X], prm, flags)
+            new[k.S_P1] += BASE.beta_e / V1 * dvol
+            new[k.S_P2] -= BASE.beta_e / V2 * dvol
+        new[k.S_TP] = tp
+        s = new
+        stuck_m = k.motor_sticks(s, dt, prm, flags)
+        if stuck_m:
+            s[k.S_WM] = 0.0
+        stuck_l = k.load_sticks(s, dt, prm, flags)
+        if stuck_l:
+            s[k.S_V] = 0.0
+        k.outputs(s, (j + 1) * dt, xd[2 * j + 2], prm, flags, ref, j + 1)
+    assert contacts == {0.0, 1.0} and len(sticks) >= 2  # the switching logic was exercised
+    np.testing.assert_array_equal(out, ref)
+
+
 # --------------------------------------------------------------------------- stiction
 HELD = dataclasses.replace(BASE, Kp=0.0, KI=0.0, KposConv=0.0)  # no controller: Vc = 0
 
@@ -375,5 +478,5 @@ def test_speed_after_jit():
         start = time.perf_counter()
         simulate(BASE, "mil", "sine:1e-4:1", duration=1.0)
         walls.append(time.perf_counter() - start)
-    # target 0.1 s per simulated second (measured about 0.02 s); loose against busy machines
+    # target 0.1 s per simulated second (measured about 0.01 s); loose against busy machines
     assert min(walls) < 0.25

@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import control
 import numpy as np
@@ -94,6 +94,8 @@ def _positive_array(value: Any, name: str, unit: str) -> npt.NDArray[np.float64]
     arr = _real_array(value, name)
     if arr.size == 0:
         raise ValueError(f"{name} must be non-empty (finite and > 0 [{unit}]); got an empty array")
+    if arr.min() > 0 and arr.max() < math.inf:  # fast path, no temporaries (NaN fails it)
+        return arr
     bad = ~(np.isfinite(arr) & (arr > 0))
     if bad.any():
         first = arr[bad].flat[0]
@@ -130,43 +132,113 @@ def _out(arr: np.ndarray) -> Any:
 # --------------------------------------------------------------------------------------
 # Backlash
 # --------------------------------------------------------------------------------------
+# Taylor series of psi - sin(psi) = psi^3/3! - psi^5/5! + ... to psi^25/25! (Horner, the
+# divisors (2j)(2j+1) from 24·25 down to 4·5), used for psi < _SERIES_LIMIT.  At psi = 2 the
+# first omitted term is psi^27/27! ~ 1.2e-20 of the result and the alternating terms cancel by
+# less than 20 %.  Above the limit psi - sin(psi) >= 2 - sin 2 = 1.09 and the few-ulp error of
+# the algebraic sin(psi) (below) stays a few ulp of the result; just above psi = 1 it would not
+# (psi - sin psi = 0.16 there: measured 2e-15 relative with the limit at 1, 9e-16 at 2).
+_SERIES_DIVISORS = (600.0, 506.0, 420.0, 342.0, 272.0, 210.0, 156.0, 110.0, 72.0, 42.0, 20.0)
+_SERIES_LIMIT = 2.0
+# Amplitudes evaluated per block: five scratch arrays of 2**16 floats (2.5 MB) are reused from
+# block to block, instead of page-faulting about ten fresh full-length temporaries (measured
+# on 1e6 amplitudes: 11 ms, against 23-59 ms for the earlier masked full-length version).
+_BLOCK = 1 << 16
+
+
+def _psi_minus_sin_series(psi: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``psi - sin(psi)`` for ``0 <= psi <= 2`` from its Taylor series (no cancellation)."""
+    p2 = psi * psi
+    series: float | npt.NDArray[np.float64] = 1.0
+    for d in _SERIES_DIVISORS:
+        series = 1.0 - p2 / d * series
+    return psi * p2 / 6.0 * series
+
+
 def _psi_minus_sin(psi: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """``psi - sin(psi)`` for ``psi`` in [0, 2π], without cancellation near 0."""
+    """``psi - sin(psi)`` for ``psi`` in [0, 2π], without cancellation near 0.
+
+    Reference form (``np.sin`` above the series range); :func:`_backlash_into` uses the
+    faster algebraic ``sin(psi)`` instead.
+    """
     out = psi - np.sin(psi)
-    small = psi < 1.0
+    small = psi < _SERIES_LIMIT
     if small.any():
-        p = psi[small]
-        p2 = p * p
-        # Taylor series psi^3/3! - psi^5/5! + ... to psi^17/17! (Horner); truncation
-        # error < psi^19/19! ~ 8e-18 at psi = 1, i.e. below 1e-16 relative.
-        series = 1.0
-        for d in (342.0, 272.0, 210.0, 156.0, 110.0, 72.0, 42.0, 20.0):
-            series = 1.0 - p2 / d * series
-        out[small] = p * p2 / 6.0 * series
+        out[small] = _psi_minus_sin_series(psi[small])
     return out
 
 
-def _backlash_parts(
-    theta: npt.NDArray[np.float64], b: float, k: float
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Real and imaginary parts of the backlash DF (validated inputs, half-width ``b``)."""
-    real = np.zeros_like(theta)
-    imag = np.zeros_like(theta)
+def _backlash_into(theta: npt.NDArray[np.float64], b: float, k: float,
+                   real: npt.NDArray[np.float64],
+                   imag: npt.NDArray[np.float64] | None) -> None:
+    """Real (and, unless ``imag`` is None, imaginary) part of the backlash DF into the 1-D
+    arrays ``real``/``imag`` (validated inputs: flat ``theta`` > 0, half-width ``b``).
+
+    Evaluated in blocks of ``_BLOCK`` amplitudes with reused scratch arrays.  With
+    ``u = 2b/t - 1 = cos(phi)``, ``phi = 2 atan(sqrt((t - b)/b))`` in [0, pi] and
+    ``psi = 2 phi``, Eq. (4) reads ``Gb = k (psi - sin psi) / (2 pi)``: no clipping of the
+    asin argument is needed and there is no cancellation at either end.  With
+    ``s = tan(phi/2) = sqrt((t - b)/b)``, ``sin psi`` is the exact identity
+    ``4 s (1 - s**2)/(1 + s**2)**2 = 4 (2b - t) sqrt(b (t - b)) / t**2``, evaluated as
+    ``4 ((2b - t)/t)(b s/t)`` (no overflow for large t); below ``psi = 2`` the Taylor series
+    of ``psi - sin psi`` replaces it.  ``t - b`` is exact near the dead zone (Sterbenz).
+    """
+    n = theta.size
     if b == 0.0:
         real[...] = k  # no backlash: N = k exactly
-        return real, imag
-    contact = theta > b  # theta <= b: dead zone, N = 0 exactly (masked, no warnings)
-    t = theta[contact]
-    gap = t - b  # > 0, exact when t is close to b (Sterbenz)
-    # With u = 2b/t - 1 = cos(phi), phi = 2 atan2(sqrt(t - b), sqrt(b)) in [0, pi], and
-    # psi = 2 phi, Eq. (4) reads Gb = k (psi - sin psi) / (2 pi): no clipping of the asin
-    # argument is needed and there is no cancellation at either end.
-    psi = 4.0 * np.arctan2(np.sqrt(gap), math.sqrt(b))
-    # min(., k): Gb <= k holds exactly in theory; this keeps it so after rounding.
-    real[contact] = np.minimum(k * (_psi_minus_sin(psi) / _TWO_PI), k)  # Eq. (4)
-    # (4 k b / (pi t)) (b/t - 1) = -(4 k / pi) (b/t) ((t - b)/t): no overflow for large t.
-    imag[contact] = -(4.0 * k / math.pi) * (b / t) * (gap / t)
-    return real, imag
+        if imag is not None:
+            imag[...] = 0.0
+        return
+    c_imag = 4.0 * k / math.pi
+    m = min(n, _BLOCK)
+    scratch = np.empty((5, m))
+    for start in range(0, n, _BLOCK):
+        stop = min(start + _BLOCK, n)
+        tt, gap, psi, x, y = (row[: stop - start] for row in scratch)
+        # theta <= b: dead zone, N = 0 exactly.  Clamping t to b there keeps every quantity
+        # below finite and makes them exactly 0 (gap = 0, psi = 0): no masks, no warnings.
+        np.maximum(theta[start:stop], b, out=tt)
+        np.subtract(tt, b, out=gap)  # >= 0, exact when t is close to b (Sterbenz)
+        if imag is not None:
+            # (4 k b / (pi t)) (b/t - 1) = (4 k / pi) (b/t) ((b - t)/t): no overflow for large
+            # t, and +0 in the dead zone.
+            np.divide(b, tt, out=x)
+            x *= c_imag
+            np.subtract(b, tt, out=y)
+            y /= tt
+            np.multiply(x, y, out=imag[start:stop])
+        rg = gap
+        rg /= b  # (t - b)/b; gap is not needed any more
+        np.sqrt(rg, out=rg)  # tan(psi/4)
+        np.arctan(rg, out=psi)
+        psi *= 4.0
+        np.subtract(2.0 * b, tt, out=x)
+        x /= tt
+        np.multiply(rg, b, out=y)  # sqrt(b (t - b))
+        y /= tt
+        x *= y
+        x *= 4.0  # sin(psi), by the identity
+        np.subtract(psi, x, out=x)  # psi - sin(psi); exactly 0 in the dead zone
+        small = np.flatnonzero((psi < _SERIES_LIMIT) & (psi > 0.0))
+        if small.size:
+            x[small] = _psi_minus_sin_series(psi[small])
+        x /= _TWO_PI
+        x *= k
+        # min(., k): Gb <= k holds exactly in theory; this keeps it so after rounding.
+        np.minimum(x, k, out=real[start:stop])  # Eq. (4)
+
+
+def _backlash(theta: npt.NDArray[np.float64], b: float, k: float, complex_out: bool) -> Any:
+    """Gb (real) or N (complex) of the validated amplitudes ``theta``, same shape."""
+    flat = theta.reshape(-1)
+    if complex_out:
+        n_out = np.empty(flat.size, dtype=np.complex128)
+        parts = n_out.view(np.float64).reshape(flat.size, 2)
+        _backlash_into(flat, b, k, parts[:, 0], parts[:, 1])
+        return _out(n_out.reshape(theta.shape))
+    g_out = np.empty(flat.size)
+    _backlash_into(flat, b, k, g_out, None)
+    return _out(g_out.reshape(theta.shape))
 
 
 def Gb(theta_m: npt.ArrayLike, b: float, k: float = 1.0) -> RealResult:
@@ -213,13 +285,16 @@ def Gb(theta_m: npt.ArrayLike, b: float, k: float = 1.0) -> RealResult:
         \\sqrt{1 - \\left(\\frac{2b}{\\theta_m} - 1\\right)^2}\\right],
 
     and 0 for θm <= b.  It is evaluated in the equivalent form
-    ``Gb = k (ψ - sin ψ) / (2π)`` with ``ψ = 4 atan2(√(θm - b), √b)`` (substituting
-    ``2b/θm - 1 = cos(ψ/2)``), with a Taylor series for ``ψ - sin ψ`` at small ψ, and
-    capped at `k` against rounding.  This keeps full relative precision just above the
-    dead zone, where the printed form cancels to noise (it can even turn negative), and
-    tends smoothly to `k` for large θm / b, so no clipping of the arcsin argument is
-    needed.  [1] keeps only this real
-    part: the phase lag of the backlash (:func:`backlash_df`) is dropped.
+    ``Gb = k (ψ - sin ψ) / (2π)`` with ``ψ = 4 atan(√((θm - b)/b))`` (substituting
+    ``2b/θm - 1 = cos(ψ/2)``), with the exact ``sin ψ = 4 (2b - θm) √(b (θm - b)) / θm²``
+    (no trigonometric call), a Taylor series for ``ψ - sin ψ`` below ψ = 2, and
+    capped at `k` against rounding; in blocks of 2**16 amplitudes.  This keeps full
+    relative precision just above the dead zone, where the printed form cancels to noise
+    (it can even turn negative), and tends smoothly to `k` for large θm / b, so no
+    clipping of the arcsin argument is needed: against the printed form in 50-digit
+    arithmetic, at most 9e-16 relative (measured) from 1e-14 above the dead zone to
+    1e12 b.  [1] keeps only this real part: the phase lag of the backlash
+    (:func:`backlash_df`) is dropped.
 
     References
     ----------
@@ -237,16 +312,14 @@ def Gb(theta_m: npt.ArrayLike, b: float, k: float = 1.0) -> RealResult:
     theta = _positive_array(theta_m, "theta_m", "rad")
     b_ = _scalar(b, "b", "rad", ">= 0")
     k_ = _scalar(k, "k", "-", "> 0")
-    real, _ = _backlash_parts(theta, b_, k_)
-    return _out(real)
+    return _backlash(theta, b_, k_, complex_out=False)
 
 
 def _backlash_df(theta_m: npt.ArrayLike, b: float, k: float, name: str) -> ComplexResult:
     theta = _positive_array(theta_m, name, "rad")
     b_ = _scalar(b, "b", "rad", ">= 0")
     k_ = _scalar(k, "k", "-", "> 0")
-    real, imag = _backlash_parts(theta, b_, k_)
-    return _out(real + 1j * imag)
+    return _backlash(theta, b_, k_, complex_out=True)
 
 
 def backlash_df(theta_m: npt.ArrayLike, b: float, k: float = 1.0) -> ComplexResult:
@@ -342,6 +415,16 @@ def to_control_backlash(b: float) -> control.friction_backlash_nonlinearity:
     ----------
     .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti.describing import backlash_df, to_control_backlash
+    >>> backlash = to_control_backlash(0.01)
+    >>> isinstance(backlash, control.friction_backlash_nonlinearity), backlash.b  # width 2 b
+    (True, 0.02)
+    >>> bool(abs(backlash.describing_function(0.05) - backlash_df(0.05, 0.01)) < 1e-12)
+    True
     """
     b_ = _scalar(b, "b", "rad", ">= 0")
     return control.friction_backlash_nonlinearity(2.0 * b_)  # total width = 2 b
@@ -392,6 +475,15 @@ def coulomb_df(amplitude: npt.ArrayLike, T: float) -> RealResult:
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
     .. [2] J.-J. E. Slotine and W. Li, *Applied Nonlinear Control*, Prentice Hall,
        1991, §5.3.
+
+    Examples
+    --------
+    >>> import math
+    >>> from eha_lti.describing import coulomb_df
+    >>> float(coulomb_df(2.0, math.pi))  # 4 T/(π A)
+    2.0
+    >>> coulomb_df([1.0, 2.0], math.pi).tolist()
+    [4.0, 2.0]
     """
     return _coulomb_df(amplitude, T, "amplitude")
 
@@ -456,6 +548,16 @@ def chinniah_df(amplitude: npt.ArrayLike, a1: float, a2: float, a3: float) -> Re
     ----------
     .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
+
+    Examples
+    --------
+    >>> import math
+    >>> from eha_lti.describing import chinniah_df
+    >>> round(float(chinniah_df(0.1, 2.1e4, -1450.0, 46.0)), 2)  # [N·s/m] at 0.1 m/s
+    918.23
+    >>> A_min = math.sqrt(3 * 46.0 / (2 * 2.1e4))  # where N(A) is smallest
+    >>> round(float(chinniah_df(A_min, 2.1e4, -1450.0, 46.0)), 2)
+    593.54
     """
     return _chinniah_df(amplitude, a1, a2, a3, "amplitude")
 
@@ -468,14 +570,48 @@ class StatefulNonlinearity(Protocol):
     """Protocol of a stateful (hysteretic) nonlinearity for :func:`numerical_df`.
 
     Both methods operate on arrays: one independent copy of the element per amplitude.
+
+    Optional fast path (not part of the protocol check): a method
+    ``harmonic_sums(amplitudes, sin_theta, cos_theta, warmup_periods) -> (S, C)``, given
+    the flat amplitudes and the sample vectors of :func:`numerical_df`, returns the sums
+    ``S_i = Σ_j y_ij sin_theta[j]`` and ``C_i = Σ_j y_ij cos_theta[j]`` over the analysed
+    period, where ``y_ij`` is the output that ``initial_state``/``step`` would give for the
+    input ``amplitudes[i]·sin_theta[j]`` after ``warmup_periods`` whole periods; or
+    ``NotImplemented`` to decline (then the step loop runs).  :class:`PlayOperator` and
+    :class:`BacklashNonlinearity` implement it with a compiled (numba) kernel.
+
+    Examples
+    --------
+    >>> from eha_lti.describing import PlayOperator, StatefulNonlinearity
+    >>> isinstance(PlayOperator(0.01), StatefulNonlinearity)
+    True
+    >>> isinstance(abs, StatefulNonlinearity)  # a static function
+    False
     """
 
     def initial_state(self, shape: tuple[int, ...]) -> Any:
-        """State of ``shape`` independent elements before the first sample."""
+        """State of ``shape`` independent elements before the first sample.
+
+        Examples
+        --------
+        >>> from eha_lti.describing import PlayOperator
+        >>> PlayOperator(0.01).initial_state((3,)).tolist()  # one θp per element
+        [0.0, 0.0, 0.0]
+        """
         ...
 
     def step(self, u: npt.NDArray[np.float64], state: Any) -> tuple[npt.ArrayLike, Any]:
-        """Output for input samples `u` (shape ``shape``) and the updated state."""
+        """Output for input samples `u` (shape ``shape``) and the updated state.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import PlayOperator
+        >>> op = PlayOperator(0.01)
+        >>> y, state = op.step(np.array([0.005, 0.02, -0.04]), op.initial_state((3,)))
+        >>> y.tolist(), state.tolist()
+        ([0.0, 0.01, -0.03], [0.0, 0.01, -0.03])
+        """
         ...
 
 
@@ -555,7 +691,11 @@ def numerical_df(
 
     The only Python loop is over the time samples of a stateful element
     (``n · (warmup_periods + 1)`` steps); static elements are evaluated in one call on
-    an ``(amplitudes.size, n)`` array.  Unlike python-control's
+    an ``(amplitudes.size, n)`` array.  An element with the optional ``harmonic_sums``
+    method (see :class:`StatefulNonlinearity`; :class:`PlayOperator`,
+    :class:`BacklashNonlinearity`) computes the projection sums itself, compiled: the same
+    samples and result (to rounding of the sums, about 1e-16), without the Python loop
+    (about 0.1 ms instead of 10 ms for 1,000 amplitudes at n = 256).  Unlike python-control's
     :func:`control.describing_function`, every amplitude has its own state, warmed up
     from ``initial_state``, so the result does not depend on the order of the amplitudes.
 
@@ -583,12 +723,20 @@ def numerical_df(
     sin_theta, cos_theta = np.sin(theta), np.cos(theta)
 
     stateful = hasattr(nonlinearity, "initial_state") and hasattr(nonlinearity, "step")
+    hook = getattr(nonlinearity, "harmonic_sums", None) if stateful else None
+    sums = hook(flat, sin_theta, cos_theta, warmup) if callable(hook) else NotImplemented
+    if sums is not NotImplemented:  # compiled fast path of the element (same samples)
+        s_sum, c_sum = sums
+        b1 = (2.0 / n) * _shaped(s_sum, flat.shape)
+        a1 = (2.0 / n) * _shaped(c_sum, flat.shape)
+        return _out(((b1 + 1j * a1) / flat).reshape(A.shape))
     if stateful:
         y = np.empty((flat.size, n))
-        state = nonlinearity.initial_state(flat.shape)
+        state = cast(StatefulNonlinearity, nonlinearity).initial_state(flat.shape)
         for period in range(warmup + 1):
             for j in range(n):  # the only loop: over time samples, never over amplitudes
-                y_j, state = nonlinearity.step(flat * sin_theta[j], state)
+                y_j, state = cast(StatefulNonlinearity, nonlinearity).step(
+                    flat * sin_theta[j], state)
                 if period == warmup:
                     y[:, j] = _shaped(y_j, flat.shape)
     else:
@@ -622,6 +770,18 @@ def _shaped(y: Any, shape: tuple[int, ...]) -> npt.NDArray[np.float64]:
         ) from err
 
 
+def _play_harmonic_sums(amplitudes: Any, sin_theta: Any, cos_theta: Any, b: float, k: float,
+                        warmup_periods: int) -> tuple[np.ndarray, np.ndarray]:
+    """The compiled play-operator sums (numba is imported on the first call only)."""
+    from . import _kernel
+
+    return cast(tuple[np.ndarray, np.ndarray], _kernel.play_harmonics(
+        np.ascontiguousarray(amplitudes, dtype=np.float64).reshape(-1),
+        np.ascontiguousarray(sin_theta, dtype=np.float64),
+        np.ascontiguousarray(cos_theta, dtype=np.float64),
+        float(b), float(k), _integer(warmup_periods, "warmup_periods", 0)))
+
+
 class PlayOperator:
     """Backlash of half-width `b` as a vectorised play operator (stateful).
 
@@ -646,6 +806,16 @@ class PlayOperator:
     ----------
     .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
+
+    Examples
+    --------
+    >>> from eha_lti.describing import PlayOperator, backlash_df, numerical_df
+    >>> op = PlayOperator(0.01)
+    >>> op
+    PlayOperator(b=0.01)
+    >>> N = numerical_df(op, 0.05, n_points=4096)
+    >>> bool(abs(N - backlash_df(0.05, 0.01)) < 1e-6)
+    True
     """
 
     def __init__(self, b: float) -> None:
@@ -655,15 +825,63 @@ class PlayOperator:
         return f"PlayOperator(b={self.b!r})"
 
     def initial_state(self, shape: tuple[int, ...]) -> npt.NDArray[np.float64]:
-        """Pump angle θp = 0 [rad] for every element."""
+        """Pump angle θp = 0 [rad] for every element.
+
+        Examples
+        --------
+        >>> from eha_lti.describing import PlayOperator
+        >>> PlayOperator(0.01).initial_state((2, 2)).shape
+        (2, 2)
+        """
         return np.zeros(shape)
 
     def step(
         self, u: npt.NDArray[np.float64], state: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        """Advance one sample: input θm = `u` [rad]; returns (θp, new state θp) [rad]."""
+        """Advance one sample: input θm = `u` [rad]; returns (θp, new state θp) [rad].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import PlayOperator
+        >>> op = PlayOperator(0.01)
+        >>> state = op.initial_state((1,))
+        >>> for theta_m in (0.005, 0.02, 0.015, -0.01):  # θp moves only in contact
+        ...     theta_p, state = op.step(np.array([theta_m]), state)
+        ...     print(float(theta_p[0]))
+        0.0
+        0.01
+        0.01
+        0.0
+        """
         theta_p = np.clip(state, u - self.b, u + self.b)
         return theta_p, theta_p
+
+    def harmonic_sums(
+        self, amplitudes: npt.NDArray[np.float64], sin_theta: npt.NDArray[np.float64],
+        cos_theta: npt.NDArray[np.float64], warmup_periods: int,
+    ) -> Any:
+        """Fast path of :func:`numerical_df` (see :class:`StatefulNonlinearity`), compiled.
+
+        Returns ``(S, C)``, the sums of ``θp_j sin θ_j`` and ``θp_j cos θ_j`` over the
+        analysed period for each amplitude, exactly the play of :meth:`step` from
+        :meth:`initial_state`; ``NotImplemented`` in a subclass that overrides either.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import PlayOperator
+        >>> theta = 2 * np.pi * (np.arange(8) + 0.5) / 8
+        >>> S, C = PlayOperator(0.01).harmonic_sums(np.array([0.005, 0.5]), np.sin(theta),
+        ...                                         np.cos(theta), 1)
+        >>> float(S[0]), bool(S[1] > 0), bool(C[1] < 0)  # dead zone; lag of the play
+        (0.0, True, True)
+        """
+        if (type(self).step is not PlayOperator.step
+                or type(self).initial_state is not PlayOperator.initial_state):
+            return NotImplemented
+        return _play_harmonic_sums(amplitudes, sin_theta, cos_theta, self.b, 1.0,
+                                   warmup_periods)
 
 
 # --------------------------------------------------------------------------------------
@@ -713,6 +931,16 @@ class BacklashNonlinearity(control.DescribingFunctionNonlinearity):
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
     .. [2] J.-J. E. Slotine and W. Li, *Applied Nonlinear Control*, Prentice Hall,
        1991, §5.3.
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti.describing import BacklashNonlinearity, backlash_df
+    >>> backlash = BacklashNonlinearity(0.01)
+    >>> backlash
+    BacklashNonlinearity(b=0.01, k=1.0)
+    >>> complex(control.describing_function(backlash, 0.05)) == complex(backlash_df(0.05, 0.01))
+    True
     """
 
     def __init__(self, b: float, k: float = 1.0) -> None:
@@ -726,11 +954,30 @@ class BacklashNonlinearity(control.DescribingFunctionNonlinearity):
         return f"BacklashNonlinearity(b={self.b!r}, k={self.k!r})"
 
     def reset(self) -> None:
-        """Re-centre the play: θp = 0 [rad]."""
+        """Re-centre the play: θp = 0 [rad].
+
+        Examples
+        --------
+        >>> from eha_lti.describing import BacklashNonlinearity
+        >>> backlash = BacklashNonlinearity(0.01)
+        >>> backlash(0.02), backlash.theta_p
+        (0.01, 0.01)
+        >>> backlash.reset()
+        >>> backlash.theta_p
+        0.0
+        """
         self.theta_p = 0.0
 
     def __call__(self, x: float) -> float:
-        """Advance with the scalar input θm = `x` [rad]; return ``k θp`` [rad]."""
+        """Advance with the scalar input θm = `x` [rad]; return ``k θp`` [rad].
+
+        Examples
+        --------
+        >>> from eha_lti.describing import BacklashNonlinearity
+        >>> backlash = BacklashNonlinearity(0.01, k=2.0)
+        >>> [backlash(theta_m) for theta_m in (0.005, 0.02, 0.015, -0.01)]
+        [0.0, 0.02, 0.02, 0.0]
+        """
         x_ = np.asarray(x, dtype=float)
         if x_.size != 1:
             raise ValueError(f"x must be a scalar input [rad]; got shape {x_.shape}")
@@ -742,18 +989,69 @@ class BacklashNonlinearity(control.DescribingFunctionNonlinearity):
         return False
 
     def initial_state(self, shape: tuple[int, ...]) -> npt.NDArray[np.float64]:
-        """θp = 0 [rad] for every element (vectorised protocol of :func:`numerical_df`)."""
+        """θp = 0 [rad] for every element (vectorised protocol of :func:`numerical_df`).
+
+        Examples
+        --------
+        >>> from eha_lti.describing import BacklashNonlinearity
+        >>> BacklashNonlinearity(0.01).initial_state((2,)).tolist()
+        [0.0, 0.0]
+        """
         return self._play.initial_state(shape)
 
     def step(
         self, u: npt.NDArray[np.float64], state: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        """Vectorised step: returns (``k θp`` [rad], new θp [rad]); no instance state."""
+        """Vectorised step: returns (``k θp`` [rad], new θp [rad]); no instance state.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import BacklashNonlinearity
+        >>> backlash = BacklashNonlinearity(0.01, k=2.0)
+        >>> y, theta_p = backlash.step(np.array([0.02, -0.005]), backlash.initial_state((2,)))
+        >>> y.tolist(), theta_p.tolist(), backlash.theta_p
+        ([0.02, 0.0], [0.01, 0.0], 0.0)
+        """
         theta_p, _ = self._play.step(u, state)
         return self.k * theta_p, theta_p
 
+    def harmonic_sums(
+        self, amplitudes: npt.NDArray[np.float64], sin_theta: npt.NDArray[np.float64],
+        cos_theta: npt.NDArray[np.float64], warmup_periods: int,
+    ) -> Any:
+        """Fast path of :func:`numerical_df`: sums of ``k θp_j sin θ_j``, ``k θp_j cos θ_j``.
+
+        As :meth:`PlayOperator.harmonic_sums`, with the slope `k`; ``NotImplemented`` in a
+        subclass that overrides :meth:`step` or :meth:`initial_state`.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import BacklashNonlinearity, PlayOperator
+        >>> theta = 2 * np.pi * (np.arange(8) + 0.5) / 8
+        >>> A, s, c = np.array([0.05]), np.sin(theta), np.cos(theta)
+        >>> S2, _ = BacklashNonlinearity(0.01, k=2.0).harmonic_sums(A, s, c, 1)
+        >>> S1, _ = PlayOperator(0.01).harmonic_sums(A, s, c, 1)
+        >>> bool(S2[0] == 2 * S1[0])
+        True
+        """
+        if (type(self).step is not BacklashNonlinearity.step
+                or type(self).initial_state is not BacklashNonlinearity.initial_state):
+            return NotImplemented
+        return _play_harmonic_sums(amplitudes, sin_theta, cos_theta, self._play.b, self.k,
+                                   warmup_periods)
+
     def describing_function(self, A: npt.ArrayLike) -> ComplexResult:
-        """:func:`backlash_df` ``(A, b, k)``: amplitude `A` [rad] > 0, scalar or array."""
+        """:func:`backlash_df` ``(A, b, k)``: amplitude `A` [rad] > 0, scalar or array.
+
+        Examples
+        --------
+        >>> from eha_lti.describing import BacklashNonlinearity
+        >>> N = BacklashNonlinearity(0.01).describing_function([0.005, 0.05])
+        >>> complex(N[0]), round(float(N[1].real), 4), round(float(N[1].imag), 4)
+        (0j, 0.8576, -0.2037)
+        """
         return _backlash_df(A, self.b, self.k, "A")
 
 
@@ -775,6 +1073,18 @@ class CoulombNonlinearity(control.DescribingFunctionNonlinearity):
     ----------
     .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
+
+    Examples
+    --------
+    >>> import math
+    >>> import control
+    >>> from eha_lti.describing import CoulombNonlinearity
+    >>> relay = CoulombNonlinearity(0.001)
+    >>> relay
+    CoulombNonlinearity(T=0.001)
+    >>> N = complex(control.describing_function(relay, 2.0))
+    >>> math.isclose(N.real, 4 * 0.001 / (math.pi * 2.0)), N.imag
+    (True, 0.0)
     """
 
     def __init__(self, T: float) -> None:
@@ -785,14 +1095,30 @@ class CoulombNonlinearity(control.DescribingFunctionNonlinearity):
         return f"CoulombNonlinearity(T={self.T!r})"
 
     def __call__(self, x: npt.ArrayLike) -> Any:
-        """Torque ``T sign(ω)`` [N·m] at the speed ω = `x` [rad/s]."""
+        """Torque ``T sign(ω)`` [N·m] at the speed ω = `x` [rad/s].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import CoulombNonlinearity
+        >>> CoulombNonlinearity(0.001)(np.array([-2.0, 0.0, 3.0])).tolist()
+        [-0.001, 0.0, 0.001]
+        """
         return self.T * np.sign(x)  # Eq. (16): TDB sign(omega_m)
 
     def _isstatic(self) -> bool:
         return True
 
     def describing_function(self, A: npt.ArrayLike) -> RealResult:
-        """:func:`coulomb_df` ``(A, T)`` [N·m·s/rad]: `A` [rad/s] > 0, scalar or array."""
+        """:func:`coulomb_df` ``(A, T)`` [N·m·s/rad]: `A` [rad/s] > 0, scalar or array.
+
+        Examples
+        --------
+        >>> import math
+        >>> from eha_lti.describing import CoulombNonlinearity
+        >>> float(CoulombNonlinearity(math.pi).describing_function(2.0))  # 4 T/(π A)
+        2.0
+        """
         return _coulomb_df(A, self.T, "A")
 
 
@@ -819,6 +1145,16 @@ class ChinniahFriction(control.DescribingFunctionNonlinearity):
     ----------
     .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
        actuation systems", Proc. ASME DSCC 2009, DSCC2009-2586.
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti.describing import ChinniahFriction
+    >>> friction = ChinniahFriction(2.1e4, -1450.0, 46.0)
+    >>> friction
+    ChinniahFriction(a1=21000.0, a2=-1450.0, a3=46.0)
+    >>> round(complex(control.describing_function(friction, 0.1)).real, 2)
+    918.23
     """
 
     def __init__(self, a1: float, a2: float, a3: float) -> None:
@@ -831,7 +1167,16 @@ class ChinniahFriction(control.DescribingFunctionNonlinearity):
         return f"ChinniahFriction(a1={self.a1!r}, a2={self.a2!r}, a3={self.a3!r})"
 
     def __call__(self, v: npt.ArrayLike) -> Any:
-        """Friction force [N] at the load speed `v` [m/s]."""
+        """Friction force [N] at the load speed `v` [m/s].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.describing import ChinniahFriction
+        >>> friction = ChinniahFriction(2.1e4, -1450.0, 46.0)
+        >>> [round(float(f), 6) for f in friction(np.array([-0.01, 0.0, 0.01]))]
+        [-33.6, 0.0, 33.6]
+        """
         v_ = np.asarray(v, dtype=float)
         return np.sign(v_) * (self.a1 * v_**2 + self.a3) + self.a2 * v_  # Eqs. (1)-(3)
 
@@ -839,5 +1184,13 @@ class ChinniahFriction(control.DescribingFunctionNonlinearity):
         return True
 
     def describing_function(self, A: npt.ArrayLike) -> RealResult:
-        """:func:`chinniah_df` ``(A, a1, a2, a3)`` [N·s/m]: `A` [m/s] > 0, scalar or array."""
+        """:func:`chinniah_df` ``(A, a1, a2, a3)`` [N·s/m]: `A` [m/s] > 0, scalar or array.
+
+        Examples
+        --------
+        >>> from eha_lti.describing import ChinniahFriction
+        >>> friction = ChinniahFriction(2.1e4, -1450.0, 46.0)
+        >>> friction.describing_function([0.05, 0.1]).round(2).tolist()
+        [612.65, 918.23]
+        """
         return _chinniah_df(A, self.a1, self.a2, self.a3, "A")

@@ -89,7 +89,16 @@ def _check_config(config: str) -> None:
 
 
 def cuts_for(config: str) -> tuple[str, ...]:
-    """Loop-breaking points available in ``config``."""
+    """Loop-breaking points available in ``config``.
+
+    Examples
+    --------
+    >>> from eha_lti.loops import cuts_for
+    >>> cuts_for("conventional")
+    ('speed', 'position', 'backlash')
+    >>> cuts_for("mil")
+    ('speed', 'position', 'backlash', 'inner')
+    """
     _check_config(config)
     return _CUTS_BY_CONFIG[config]
 
@@ -110,7 +119,16 @@ def _check_N(N: float) -> float:
 
 
 def kpos(params: EHAParameters, config: str) -> float:
-    """Position gain of ``config``: ``KposConv``, ``KposMIL``, or 0 for the speed loop."""
+    """Position gain of ``config``: ``KposConv``, ``KposMIL``, or 0 for the speed loop.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.loops import kpos
+    >>> p = EHAParameters()
+    >>> kpos(p, "conventional"), kpos(p, "mil"), kpos(p, "speed")
+    (75000.0, 230000.0, 0.0)
+    """
     _check_config(config)
     return {"speed": 0.0, "conventional": params.KposConv, "mil": params.KposMIL}[config]
 
@@ -124,6 +142,19 @@ def plant_blocks(params: EHAParameters, N: float = 1.0, position: bool = True) -
     ``GH``, the load ``M ẍ + B ẋ = F`` (outputs ``xdot``, ``x``; ``xdot`` alone with
     ``position=False``, for the speed loop, where ``x`` feeds nothing back and would only add
     a pole at 0) and the load torque ``(Dp/A)·F``.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.loops import plant_blocks
+    >>> blocks = plant_blocks(EHAParameters())
+    >>> len(blocks), blocks[2].name, blocks[12].name
+    (15, 'G1', 'GH')
+    >>> next(b for b in blocks if b.name == "load").output_labels
+    ['xdot', 'x']
+    >>> speed_only = plant_blocks(EHAParameters(), position=False)
+    >>> next(b for b in speed_only if b.name == "load").output_labels
+    ['xdot']
     """
     N = _check_N(N)
     p = params
@@ -212,6 +243,21 @@ def closed_loop(params: EHAParameters, config: str = "mil", N: float = 1.0
     config : {"speed", "conventional", "mil"}
     N : float
         Real backlash gain ``ωp = N·ωm`` (1 = no backlash).
+
+    Returns
+    -------
+    control.StateSpace
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, closed_loop
+    >>> cl = closed_loop(EHAParameters(), "conventional")
+    >>> cl.input_labels, cl.nstates
+    (['xd', 'TDB', 'Ppipe'], 6)
+    >>> cl.output_labels
+    ['x', 'xdot', 'omega_m', 'omega_p', 'F', 'omega_d', 'V_c']
+    >>> round(float(cl["x", "xd"].dcgain()), 9)  # the position loop has no steady error
+    1.0
     """
     _check_config(config)
     ref = "omega_d" if config == "speed" else "xd"
@@ -237,6 +283,15 @@ def open_loop(params: EHAParameters, config: str = "mil", cut: str = "backlash",
     -------
     control.StateSpace
         SISO, input ``<signal>_in``, output ``L_<cut>``.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> L = open_loop(EHAParameters(), "conventional", "position")
+    >>> L.input_labels, L.output_labels
+    (['x_in'], ['L_position'])
+    >>> open_loop(EHAParameters(), "mil", "backlash").input_labels
+    ['omega_p_in']
     """
     _check_config(config)
     _check_cut(config, cut)
@@ -264,6 +319,13 @@ class ClosedLoopVerdict:
         Largest real part of the closed-loop poles [1/s].
     poles : numpy.ndarray
         All closed-loop poles [1/s].
+
+    Examples
+    --------
+    >>> from eha_lti.loops import ClosedLoopVerdict, verdict
+    >>> v = verdict([-1.0, -2.0 + 3.0j, -2.0 - 3.0j])
+    >>> isinstance(v, ClosedLoopVerdict), v.verdict, v.max_real_pole
+    (True, 'stable', -1.0)
     """
 
     verdict: str
@@ -273,7 +335,18 @@ class ClosedLoopVerdict:
 
 def closed_loop_poles(params: EHAParameters, config: str = "mil", N: float = 1.0
                       ) -> np.ndarray:
-    """Poles of the closed loop of ``config`` [1/s], sorted by real part (largest first)."""
+    """Poles of the closed loop of ``config`` [1/s], sorted by real part (largest first).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters, closed_loop_poles
+    >>> poles = closed_loop_poles(EHAParameters(), "conventional")
+    >>> poles.size, round(float(poles[0].real), 3)
+    (6, -2.404)
+    >>> bool(np.all(np.diff(poles.real) <= 0))
+    True
+    """
     poles = np.linalg.eigvals(closed_loop(params, config, N).A)
     return poles[np.argsort(-poles.real, kind="stable")]
 
@@ -283,6 +356,18 @@ def verdict(poles: np.ndarray, rtol: float = 1e-9) -> ClosedLoopVerdict:
 
     ``tol = rtol·max(1, max|p|)`` absorbs the rounding of the eigenvalue solver on poles that
     span several decades.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, closed_loop_poles
+    >>> from eha_lti.loops import verdict
+    >>> verdict([-1.0, 1j, -1j]).verdict
+    'marginal'
+    >>> v = verdict([-1.0, 2.0])
+    >>> v.verdict, v.max_real_pole
+    ('unstable', 2.0)
+    >>> verdict(closed_loop_poles(EHAParameters(), "mil")).verdict  # its pole at s = 0
+    'marginal'
     """
     poles = np.asarray(poles, complex)
     if poles.size == 0:
@@ -327,6 +412,15 @@ class Margins:
     open_loop_unstable_poles : int
         Number of poles of L in the open right half-plane (Nyquist needs them to read the
         margins: with an unstable L, positive margins do not mean stability).
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, Margins, margins
+    >>> m = margins(EHAParameters(), "mil", "backlash")
+    >>> isinstance(m, Margins), m.verdict, m.open_loop_unstable_poles
+    (True, 'marginal', 1)
+    >>> round(m.gm, 4), round(m.pm_deg, 2), len(m.crossings["omega_gc"])
+    (1.0088, 2.69, 3)
     """
 
     config: str
@@ -345,7 +439,18 @@ class Margins:
     open_loop_unstable_poles: int
 
     def as_record(self) -> dict[str, Any]:
-        """A JSON-ready record (non-finite numbers as ``None``)."""
+        """A JSON-ready record (non-finite numbers as ``None``).
+
+        Examples
+        --------
+        >>> import json
+        >>> from eha_lti import EHAParameters, margins
+        >>> record = margins(EHAParameters(), "speed", "backlash").as_record()
+        >>> record["gm"], record["pm_deg"], record["verdict"]  # no crossings: inf -> None
+        (None, None, 'stable')
+        >>> json.loads(json.dumps(record))["cut"]
+        'backlash'
+        """
 
         def clean(v: Any) -> Any:
             if isinstance(v, (list, tuple)):
@@ -371,6 +476,19 @@ def frequency_response(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray
 
     ``C (jωI - A)⁻¹ B + D`` for all ω at once (numpy's stacked ``solve``); accurate where
     the polynomial (transfer-function) form is ill-conditioned.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters, open_loop
+    >>> from eha_lti.loops import frequency_response
+    >>> L = open_loop(EHAParameters(), "conventional", "position")
+    >>> w = np.array([1.0, 10.0, 100.0])
+    >>> h = frequency_response(L, w)
+    >>> h.shape, h.dtype
+    ((3,), dtype('complex128'))
+    >>> bool(np.allclose(h, [complex(L(1j * wk)) for wk in w]))
+    True
     """
     omega = np.asarray(omega, float)
     if sys.nstates == 0:
@@ -379,10 +497,16 @@ def frequency_response(sys: control.StateSpace, omega: np.ndarray) -> np.ndarray
     M = 1j * omega.reshape(-1, 1, 1) * np.eye(n) - sys.A
     rhs = np.broadcast_to(sys.B[:, :1].astype(complex), (omega.size, n, 1))
     x = np.linalg.solve(M, rhs)[..., 0]
-    return (x @ sys.C[0].astype(complex) + sys.D[0, 0]).reshape(omega.shape)
+    # C x for every ω: einsum, not ``x @ C``.  The (n_ω × n) complex matrix-vector product
+    # goes to OpenBLAS (zgemv), which above a few hundred rows wakes a worker thread; on a
+    # busy machine that costs a scheduler tick (8-12 ms measured for 2000 × 6, against
+    # 0.02 ms for einsum, which does not call BLAS; the same values to rounding: bit-identical
+    # on six of the seven loop cuts, 5e-16 relative on the seventh).
+    return (np.einsum("ij,j->i", x, sys.C[0].astype(complex)) + sys.D[0, 0]).reshape(
+        omega.shape)
 
 
-def _crossings(L: control.StateSpace) -> dict[str, np.ndarray]:
+def _crossings(L: control.StateSpace) -> dict[str, Any]:
     """Every gain and phase crossing of ``L(jω)``, refined by Brent's method.
 
     The grid spans 1e-4 times the smallest non-zero pole magnitude to 1e3 times the largest,
@@ -501,6 +625,14 @@ class StepMetrics:
         ``1 - y(∞)/r`` from the DC gain of the closed loop [-].
     peak : float
         Peak of the unit-step response [-].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, step_metrics
+    >>> from eha_lti.loops import StepMetrics
+    >>> s = step_metrics(EHAParameters(), "conventional")
+    >>> isinstance(s, StepMetrics), round(s.peak, 4)
+    (True, 1.0006)
     """
 
     rise_time: float
@@ -515,6 +647,17 @@ def step_metrics(params: EHAParameters, config: str = "mil", N: float = 1.0) -> 
 
     Uses :func:`control.step_info` on the closed loop; the steady-state error comes from
     the DC gain.  Unstable loops raise ``ValueError``.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters, step_metrics
+    >>> s = step_metrics(EHAParameters(), "conventional")
+    >>> round(s.rise_time * 1e3, 1), round(s.overshoot, 3), s.steady_state_error
+    (78.0, 0.062, 0.0)
+    >>> step_metrics(EHAParameters(), "mil")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+        ...
+    ValueError: the mil loop is marginal (largest real pole ...): no step response to measure
     """
     cl = closed_loop(params, config, N)
     ref = "omega_d" if config == "speed" else "xd"

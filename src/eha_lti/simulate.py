@@ -106,13 +106,20 @@ loses oil).  Why this scheme:
 * A variable-step solver (``solve_ivp`` with events) must stop at every contact change and
   stick/slip transition, thousands per second in a limit cycle, and is orders of magnitude
   slower in Python; a fixed step in compiled code runs 1e5 steps (one simulated second at
-  the default ``dt``) in about 0.02-0.03 s.  Switching instants are resolved to one step,
+  the default ``dt``) in about 0.01 s (measured: the kernel 7 ms, the Python set-up 0.7 ms,
+  on an idle core; more under load).  Switching instants are resolved to one step,
   so with the nonlinearities on the error is first order in ``dt`` at each event (measured:
   about 1e-5 of the peak at ``dt = 1e-5`` s over 0.2 s of a 5 Hz sine with every
   nonlinearity on); in the linear limit RK4 is fourth order (the error falls 16-fold per
   halving, about 1e-12 of the peak at ``dt = 1e-5`` s).
 * python-control's ``nlsys`` + ``input_output_response`` of the same equations is offered
-  by :func:`nonlinear_iosystem` as an independent route (and as the speed reference).
+  by :func:`nonlinear_iosystem` as an independent route (and as the speed reference); with
+  every nonlinearity on it agrees with :func:`simulate` to a few 1e-5 of the peak of ``x``.
+  Where a stuck body's drive sits at its static friction (the load creeping at the edge of
+  its Karnopp band: a sliding mode of the stick switch) an adaptive solver resolves every
+  switch, so very tight tolerances get slow there (rtol 1e-9 on one second of the
+  conventional 1e-4 m step: about 20 s in ``solve_ivp``, 65-75 s through
+  ``input_output_response``, against 0.6 s at rtol 1e-4, which agrees as well).
 
 Outputs are stored every ``output_dt``; divergence is checked every step against
 :data:`DIVERGENCE_BOUNDS` (the piston reaching the end of its stroke ``|x| >= x0`` among
@@ -134,7 +141,7 @@ import math
 import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import control
 import numpy as np
@@ -228,6 +235,17 @@ class Nonlinearities:
         need not cover one step's change of speed).
     velocity_band : float
         Karnopp velocity band of the load [m/s], likewise.
+
+    Examples
+    --------
+    >>> from eha_lti.simulate import Nonlinearities
+    >>> nl = Nonlinearities(coulomb=False)
+    >>> nl.backlash, nl.coulomb, nl.omega_band
+    (True, False, 0.001)
+    >>> Nonlinearities(backlash=1)
+    Traceback (most recent call last):
+        ...
+    ValueError: Nonlinearities.backlash must be True or False; got 1
     """
 
     backlash: bool = True
@@ -250,6 +268,13 @@ class Nonlinearities:
 
         Exactly so with ``params.B_time_domain`` (the linear loops always have B) and,
         for ``compliance="printed"``, ``V0 = A x0`` (see the module docstring).
+
+        Examples
+        --------
+        >>> from eha_lti.simulate import Nonlinearities
+        >>> nl = Nonlinearities.none()
+        >>> nl.backlash, nl.coulomb, nl.chinniah, nl.variable_volumes
+        (False, False, False, False)
         """
         return cls(backlash=False, coulomb=False, chinniah=False, variable_volumes=False)
 
@@ -274,6 +299,18 @@ class Demand:
         [Hz], sine and square only.
     t, values : numpy.ndarray
         Sample times [s] (strictly increasing) and demands [m], ``"sampled"`` only.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti.simulate import Demand
+    >>> square = Demand("square", amplitude=1e-4, frequency=1.0)
+    >>> square(np.array([0.0, 0.25, 0.5, 0.75])).tolist()
+    [0.0001, 0.0001, -0.0001, -0.0001]
+    >>> Demand("ramp")
+    Traceback (most recent call last):
+        ...
+    ValueError: demand waveform must be one of step, sine, square, sampled; got 'ramp'
     """
 
     waveform: str
@@ -314,7 +351,18 @@ class Demand:
 
     @classmethod
     def parse(cls, spec: str) -> Demand:
-        """A demand from ``"step:A"``, ``"sine:A:f"`` or ``"square:A:f"`` (A [m], f [Hz])."""
+        """A demand from ``"step:A"``, ``"sine:A:f"`` or ``"square:A:f"`` (A [m], f [Hz]).
+
+        Examples
+        --------
+        >>> from eha_lti.simulate import Demand
+        >>> Demand.parse("sine:1e-4:5")
+        Demand(waveform='sine', amplitude=0.0001, frequency=5.0)
+        >>> Demand.parse("stpe:1e-4")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+            ...
+        ValueError: demand waveform must be one of step, sine, square, ... (did you mean 'step'?)
+        """
         forms = "'step:A', 'sine:A:f_hz' or 'square:A:f_hz' (A [m], f [Hz])"
         if not isinstance(spec, str):
             raise _fail("demand", f"a Demand, a spec {forms} or (t, xd) arrays", spec)
@@ -339,14 +387,32 @@ class Demand:
 
     @classmethod
     def sampled(cls, t: Any, values: Any) -> Demand:
-        """A sampled demand: ``xd`` [m] at times ``t`` [s], linearly interpolated."""
+        """A sampled demand: ``xd`` [m] at times ``t`` [s], linearly interpolated.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.simulate import Demand
+        >>> ramp = Demand.sampled([0.0, 1.0], [0.0, 1e-4])
+        >>> ramp(np.array([0.5, 2.0])).tolist()  # held at the end value after t = 1 s
+        [5e-05, 0.0001]
+        """
         return cls("sampled", t=np.asarray(t, dtype=float), values=np.asarray(values, float))
 
     def __call__(self, t: Any) -> np.ndarray:
-        """The demand [m] at times ``t`` [s]."""
+        """The demand [m] at times ``t`` [s].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti.simulate import Demand
+        >>> Demand.parse("step:2e-4")(np.array([-1.0, 0.0, 1.0])).tolist()
+        [0.0, 0.0002, 0.0002]
+        """
         t = np.asarray(t, dtype=float)
         if self.waveform == "sampled":
-            return np.interp(t, self.t, self.values)
+            return cast(np.ndarray, np.interp(t, cast(np.ndarray, self.t),
+                                              cast(np.ndarray, self.values)))
         if self.waveform == "step":
             return np.where(t >= 0.0, self.amplitude, 0.0)
         if self.waveform == "sine":
@@ -355,17 +421,33 @@ class Demand:
         return np.where(phase < 0.5, self.amplitude, -self.amplitude)
 
     def peak(self) -> float:
-        """Largest ``|xd|`` [m]."""
+        """Largest ``|xd|`` [m].
+
+        Examples
+        --------
+        >>> from eha_lti.simulate import Demand
+        >>> Demand.parse("sine:-2e-4:5").peak(), Demand.sampled([0.0, 1.0], [0.0, -3e-4]).peak()
+        (0.0002, 0.0003)
+        """
         if self.waveform == "sampled":
-            return float(np.max(np.abs(self.values)))
+            return float(np.max(np.abs(cast(np.ndarray, self.values))))
         return abs(self.amplitude)
 
     def describe(self) -> str:
-        """The demand as a spec string (``"sampled"`` for a sampled one)."""
+        """The demand as a spec string (``"sampled"`` for a sampled one).
+
+        Examples
+        --------
+        >>> from eha_lti.simulate import Demand
+        >>> Demand("sine", amplitude=1e-4, frequency=5.0).describe()
+        'sine:0.0001:5'
+        >>> Demand.sampled([0.0, 1.0], [0.0, 1e-4]).describe()
+        'sampled (2 points)'
+        """
         if self.waveform == "step":
             return f"step:{self.amplitude:g}"
         if self.waveform == "sampled":
-            return f"sampled ({self.t.size} points)"
+            return f"sampled ({cast(np.ndarray, self.t).size} points)"
         return f"{self.waveform}:{self.amplitude:g}:{self.frequency:g}"
 
 
@@ -396,6 +478,18 @@ class SimulationDiverged(RuntimeError):  # noqa: N818 - the name the issue asks 
         The bound it exceeded.
     partial : SimulationResult
         The run up to the last stored sample before the divergence.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import SimulationDiverged, simulate
+    >>> unstable = dataclasses.replace(EHAParameters(), KposConv=1e7)
+    >>> try:
+    ...     simulate(unstable, "conventional", "step:1e-4", duration=0.05)
+    ... except SimulationDiverged as err:
+    ...     print(err.state, err.bound, round(err.time, 5), bool(err.partial.t[-1] < err.time))
+    Ic 10000.0 0.01851 True
     """
 
     def __init__(self, message: str, time: float, state: str, value: float, bound: float,
@@ -422,6 +516,14 @@ class TrackingError:
         Root mean square of ``error`` [m].
     max_error : float
         Largest ``|error|`` [m].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import TrackingError, simulate
+    >>> e = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.05).tracking_error()
+    >>> isinstance(e, TrackingError), e.max_error, e.error.shape
+    (True, 0.0001, (5001,))
     """
 
     t: np.ndarray = field(repr=False)
@@ -459,6 +561,18 @@ class Oscillation:
         ``oscillating`` and ``1/(1 + tolerance) <= growth_ratio <= 1 + tolerance``.
     threshold : float
         Amplitude below which there is no oscillation [unit of the signal].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import Nonlinearities, Oscillation, measure_oscillation, simulate
+    >>> r = simulate(EHAParameters(), "conventional", "sine:1e-4:5", duration=1.0,
+    ...              nonlinearities=Nonlinearities.none(), output_dt=1e-4)
+    >>> osc = measure_oscillation(r, "x", (0.4, 1.0))
+    >>> isinstance(osc, Oscillation), osc.signal, osc.sustained, osc.n_cycles
+    (True, 'x', True, 2)
+    >>> round(osc.amplitude * 1e6, 1)  # [µm]: the linear loop's gain at 5 Hz
+    65.7
     """
 
     signal: str
@@ -511,6 +625,16 @@ class SimulationResult:
         Integration step [s].
     wall_time : float
         Wall-clock time of the integration kernel [s].
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import SimulationResult, simulate
+    >>> r = simulate(EHAParameters(), "mil", "step:1e-4", duration=0.05)
+    >>> isinstance(r, SimulationResult), r.config, r.t.size, r.x.shape
+    (True, 'mil', 5001, (5001,))
+    >>> round(float(r.t[-1]), 9), r.dt, r.demand.describe()
+    (0.05, 1e-05, 'step:0.0001')
     """
 
     t: np.ndarray
@@ -535,7 +659,17 @@ class SimulationResult:
 
     @property
     def F(self) -> np.ndarray:
-        """Actuator force ``A (P1 - P2)`` [N] (Eq. (7))."""
+        """Actuator force ``A (P1 - P2)`` [N] (Eq. (7)).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti import EHAParameters
+        >>> from eha_lti.simulate import simulate
+        >>> r = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.05)
+        >>> bool(np.array_equal(r.F, r.params.A * (r.P1 - r.P2))), round(float(r.F[-1]), 1)
+        (True, 37.5)
+        """
         return self.params.A * (self.P1 - self.P2)
 
     def to_time_response(self) -> control.TimeResponseData:
@@ -544,6 +678,15 @@ class SimulationResult:
         Input ``xd``; outputs ``x, xdot, omega_m, theta_m, theta_p, omega_p, P1, P2, I_c,
         V_c, omega_d, F``, labelled as the outputs of :func:`eha_lti.loops.closed_loop`
         where it has them (``I_c``, ``V_c`` for the fields ``Ic``, ``Vc``).
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> from eha_lti.simulate import simulate
+        >>> r = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.05)
+        >>> response = r.to_time_response()
+        >>> response.input_labels, response.output_labels[-4:], response.outputs.shape
+        (['xd'], ['I_c', 'V_c', 'omega_d', 'F'], (12, 5001))
         """
         names = [*_SIGNALS, "F"]
         outputs = np.vstack([getattr(self, n) for n in names])
@@ -554,7 +697,17 @@ class SimulationResult:
             transpose=False, squeeze=False)
 
     def tracking_error(self, window: tuple[float, float] | None = None) -> TrackingError:
-        """``xd - x`` [m] with its RMS and maximum, over ``window`` [s] (whole run if None)."""
+        """``xd - x`` [m] with its RMS and maximum, over ``window`` [s] (whole run if None).
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> from eha_lti.simulate import simulate
+        >>> r = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.05)
+        >>> e = r.tracking_error((0.04, 0.05))
+        >>> e.t.size, round(e.rms_error * 1e6, 2)  # [µm] over the last 10 ms
+        (1001, 55.94)
+        """
         mask = _window_mask(self.t, window, "window")
         error = self.xd[mask] - self.x[mask]
         return TrackingError(t=self.t[mask], error=error,
@@ -570,6 +723,16 @@ class SimulationResult:
         (a square wave's edge would add a spurious spike of ωd).  The oscillation is that of
         θm over the second half of the run (:func:`measure_oscillation`); ``None`` unless it
         is sustained.
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> from eha_lti.simulate import simulate
+        >>> s = simulate(EHAParameters(), "conventional", "step:1e-4", duration=0.05).summary()
+        >>> sorted(s)
+        ['max_error', 'omega_d_max', 'omega_d_min', 'osc_amplitude', 'osc_omega', 'rms_error']
+        >>> s["max_error"], s["omega_d_max"], s["osc_amplitude"]  # ωd = KposConv·xd at t = 0
+        (0.0001, 7.5, None)
         """
         t_end = float(self.t[-1])
         span = (0.0, float(self.t[-2])) if self.t.size > 2 else None
@@ -703,6 +866,21 @@ def initial_state(params: EHAParameters, nonlinearities: Nonlinearities | None =
         ``|θm0| <= b`` puts the motor inside the free play (``θm0 = 0``: in the middle of
         the gap; ``θm0 = ±b``: in contact).  A ``theta_p`` in ``x_init`` must lie within
         ``θm(0) ± b``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(len(STATE_NAMES),)``.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import STATE_NAMES, initial_state
+    >>> initial_state(EHAParameters(), x_init={"x": 1e-4, "omega_m": 5.0}).tolist()
+    [0.0, 5.0, 0.0, 0.0, 0.0, 0.0001, 0.0, 0.0, 0.0, 0.0]
+    >>> s = initial_state(EHAParameters(), theta_m0=0.03)  # beyond the free play b = 0.01
+    >>> round(float(s[STATE_NAMES.index("theta_p")]), 12)  # the pump pushed along: θm0 - b
+    0.02
     """
     params = _check_params(params)
     nl = _check_nonlinearities(nonlinearities)
@@ -839,7 +1017,7 @@ def simulate(params: EHAParameters, config: str = "conventional", demand: Any = 
                          f"(|λ|·dt <= {_RK4_LIMIT} with the fastest mode |λ| = {lam:.4g} "
                          f"1/s); got {dt!r}")
     s0 = initial_state(params, nl, x_init, theta_m0)
-    xd_half = np.ascontiguousarray(dem(np.arange(2 * n_steps + 1) * (0.5 * dt)), dtype=float)
+    xd_half = _half_step_samples(dem, 2 * n_steps + 1, 0.5 * dt)
     n_rows = n_steps // stride + 1
     out = np.zeros((_k.N_OUT, n_rows))
     s_end = np.zeros(_k.N_STATE)
@@ -865,6 +1043,19 @@ def simulate(params: EHAParameters, config: str = "conventional", demand: Any = 
     return _result(out, meta)
 
 
+def _half_step_samples(dem: Demand, count: int, spacing: float) -> np.ndarray:
+    """The demand [m] at ``t = j·spacing``, ``j = 0 … count-1``, as a contiguous float array.
+
+    A step is its amplitude at every ``t >= 0``: filled directly (the same values as
+    evaluating it, without the time array and its temporaries, about 1 ms per 1e5 steps).
+    """
+    if dem.waveform == "step":
+        return np.full(count, dem.amplitude)
+    t = np.arange(count, dtype=float)
+    t *= spacing
+    return np.ascontiguousarray(dem(t), dtype=float)
+
+
 def _result(out: np.ndarray, meta: dict[str, Any]) -> SimulationResult:
     columns = {name: out[i] for i, name in enumerate(_k.OUT_COLUMNS)}
     return SimulationResult(**columns, **meta)
@@ -880,10 +1071,30 @@ def nonlinear_iosystem(params: EHAParameters, config: str = "conventional",
     ``dθp/dt = c·ωm``), input ``xd``, outputs ``x, xdot, omega_m, theta_m, theta_p,
     omega_p, P1, P2, Ic, Vc, omega_d``.  The equations are those of :func:`simulate`
     without its between-step projections: no pump-volume correction at contact changes
-    (the adaptive solver resolves them) and no zeroing of stuck velocities (inside the
-    Karnopp band the velocity only stops changing).  An independent route for checks and
+    (the adaptive solver resolves them), and the stick decisions are the plain Karnopp ones
+    (no reversal prediction within a step).  A stuck velocity cannot be set to 0 in an ODE,
+    so the right-hand side and the outputs are evaluated with a stuck motor's (load's)
+    velocity at 0, as :func:`simulate` sets it (no creep of the position inside the
+    Karnopp band), and the residual velocity in the state relaxes to 0 as
+    ``dv/dt = -v/τ`` with ``τ = 1e-4`` s (``_kernel.STICK_TAU``).  With every
+    nonlinearity on, the two routes then agree to a few 1e-5 of the peak of ``x``
+    (measured: 5e-6 conventional and 1.2e-5 MIL over 0.2 s of a 5 Hz sine at rtol 1e-8;
+    1.6e-5 and 3.6e-5 over 1 s of a step).  An independent route for checks and
     the speed reference; it is far slower than :func:`simulate`.  Use
     :func:`initial_state` for its initial state.
+
+    Examples
+    --------
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import initial_state, nonlinear_iosystem
+    >>> p = EHAParameters()
+    >>> sys = nonlinear_iosystem(p, "mil")
+    >>> type(sys).__name__, sys.input_labels, sys.nstates
+    ('NonlinearIOSystem', ['xd'], 10)
+    >>> sys.output_labels[-3:]
+    ['Ic', 'Vc', 'omega_d']
+    >>> float(sys.output(0.0, initial_state(p), [1e-4])[-1])  # ωd = KposMIL·xd at rest
+    23.0
     """
     params = _check_params(params)
     config = _check_config(config)
@@ -895,7 +1106,8 @@ def nonlinear_iosystem(params: EHAParameters, config: str = "conventional",
 
     def outfcn(t: float, x: np.ndarray, u: np.ndarray, _params: Any) -> np.ndarray:
         col = np.zeros((_k.N_OUT, 1))
-        _k.outputs(np.asarray(x, dtype=float), t, float(np.ravel(u)[0]), prm, flags, col, 0)
+        at_rest, _, _ = _k.stuck_at_rest(np.asarray(x, dtype=float), prm, flags)
+        _k.outputs(at_rest, t, float(np.ravel(u)[0]), prm, flags, col, 0)
         return col[2:, 0]
 
     return control.nlsys(updfcn, outfcn, inputs=["xd"], outputs=list(_SIGNALS),
@@ -938,6 +1150,19 @@ def measure_oscillation(result: SimulationResult, signal: str = "theta_m",
     Oscillation
         ``oscillating`` False when there is no oscillation (amplitude below ``threshold``
         or fewer than two whole cycles in the window); ``sustained`` for a steady one.
+
+    Examples
+    --------
+    >>> import math
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.simulate import measure_oscillation, simulate
+    >>> r = simulate(EHAParameters(), "conventional", "sine:1e-4:5", duration=1.0,
+    ...              output_dt=1e-4)
+    >>> osc = measure_oscillation(r, "x", (0.4, 1.0))
+    >>> osc.sustained, osc.n_cycles, round(osc.omega / (2 * math.pi), 2)
+    (True, 2, 5.0)
+    >>> round(osc.amplitude * 1e6, 1)  # [µm]: friction and backlash cost 60 % of 100 µm
+    38.2
     """
     if not isinstance(result, SimulationResult):
         raise _fail("result", "a SimulationResult", result)

@@ -1,0 +1,101 @@
+"""Previous implementations, kept for the "before" rows of ``benchmarks/run.py``.
+
+The library changes that ``README.md`` recommended (blocked algebraic ``backlash_df``, the
+compiled ``numerical_df`` path of the play operator, ``einsum`` in
+``loops.frequency_response``, a stuck velocity treated as 0 in ``rhs_ode``, and the
+scalar-state RK4 kernel) are now in the library.  What is left here is the code they
+replaced, so that each case can show the gain in the same process under the same load.
+Nothing here is imported by the package or the tests.
+
+- :func:`backlash_df_previous` -- the previous ``describing.backlash_df``: masked
+  full-length arrays, ``np.sin`` above ``psi = 1``.
+- :class:`StepOnly` -- a stateful element seen only through ``initial_state``/``step``:
+  ``numerical_df`` then runs its generic Python step loop, which was the only route before.
+- :func:`nonlinear_iosystem_creeping` -- the previous ``simulate.nonlinear_iosystem``: a stuck
+  velocity only stops changing (the body creeps at up to its Karnopp band).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eha_lti.describing import _positive_array
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _psi_minus_sin_previous(psi: np.ndarray) -> np.ndarray:
+    """The previous ``psi - sin(psi)``: Taylor series below 1, ``np.sin`` above."""
+    out = psi - np.sin(psi)
+    small = psi < 1.0
+    if small.any():
+        p = psi[small]
+        p2 = p * p
+        series = 1.0
+        for d in (342.0, 272.0, 210.0, 156.0, 110.0, 72.0, 42.0, 20.0):
+            series = 1.0 - p2 / d * series
+        out[small] = p * p2 / 6.0 * series
+    return out
+
+
+def backlash_df_previous(theta_m: np.ndarray, b: float, k: float = 1.0) -> np.ndarray:
+    """The previous library ``backlash_df(theta_m, b, k)`` (array input, b > 0), verbatim."""
+    theta = _positive_array(theta_m, "theta_m", "rad")
+    real = np.zeros_like(theta)
+    imag = np.zeros_like(theta)
+    contact = theta > b
+    t = theta[contact]
+    gap = t - b
+    psi = 4.0 * np.arctan2(np.sqrt(gap), math.sqrt(b))
+    real[contact] = np.minimum(k * (_psi_minus_sin_previous(psi) / _TWO_PI), k)
+    imag[contact] = -(4.0 * k / math.pi) * (b / t) * (gap / t)
+    return real + 1j * imag
+
+
+class StepOnly:
+    """A stateful element seen only through ``initial_state``/``step`` (generic loop)."""
+
+    def __init__(self, element) -> None:
+        self.element = element
+
+    def initial_state(self, shape):
+        return self.element.initial_state(shape)
+
+    def step(self, u, state):
+        return self.element.step(u, state)
+
+
+def nonlinear_iosystem_creeping(params, config: str = "conventional"):
+    """The previous ``nonlinear_iosystem``: inside the Karnopp band a stuck velocity only
+    stops changing, so the stuck body creeps at up to ``velocity_band`` (``omega_band``).
+
+    Built from the kernel's public array functions, which are the same equations as the
+    previous ``rhs_ode``.  All nonlinearities on (the case benchmarked).
+    """
+    import control
+
+    from eha_lti import _kernel as kern
+    from eha_lti import simulate as sim
+
+    prm, flags = sim._pack(params, config, sim.Nonlinearities())
+    backlash = flags[kern.F_BACKLASH] != 0 and prm[kern.P_BHALF] > 0.0
+
+    def updfcn(t, x, u, _params):
+        s = np.array(x, dtype=float)
+        c = kern.contact(s, prm, flags)
+        stuck_m = kern.motor_sticks(s, 0.0, prm, flags)
+        stuck_l = kern.load_sticks(s, 0.0, prm, flags)
+        ds = np.zeros(kern.N_STATE)
+        kern.rhs(s, float(np.ravel(u)[0]), c, stuck_m, stuck_l, prm, flags, ds)
+        ds[kern.S_TP] = c * s[kern.S_WM] if backlash else s[kern.S_WM]
+        return ds
+
+    def outfcn(t, x, u, _params):
+        col = np.zeros((kern.N_OUT, 1))
+        kern.outputs(np.asarray(x, dtype=float), t, float(np.ravel(u)[0]), prm, flags, col, 0)
+        return col[2:, 0]
+
+    return control.nlsys(updfcn, outfcn, inputs=["xd"], outputs=list(sim._SIGNALS),
+                         states=list(sim.STATE_NAMES), name=f"{config}_nonlinear_creeping")
