@@ -338,6 +338,10 @@ def _parser() -> _Parser:
     pf.add_argument("folder", metavar="DIR")
     pf.set_defaults(func=_cmd_figures)
 
+    from . import cli_studies  # parameter studies: study, montecarlo
+
+    cli_studies.add_commands(sub, _add_parameter_options)
+
     return parser
 
 

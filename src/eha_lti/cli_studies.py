@@ -1,0 +1,345 @@
+"""Command line: ``eha-lti study`` and ``eha-lti montecarlo`` (:mod:`eha_lti.studies`).
+
+:func:`add_commands` adds both subcommands to the ``eha-lti`` parser.  Each handler has the
+signature ``handler(args, params) -> int`` (``params`` built from the common parameter
+options) and raises ``ValueError`` for bad input, which :func:`eha_lti.cli.main` prints as
+one line with exit status 2.  The library, and matplotlib (only with ``--plot``), are
+imported inside the handlers so that the CLI starts fast.  Output files are written whole
+or not at all (:mod:`eha_lti.io`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from typing import Any
+
+from .parameters import EHAParameters, readings_summary
+
+__all__ = ["add_commands", "parse_tolerance", "parse_vary"]
+
+_FIELDS = {f.name: f for f in dataclasses.fields(EHAParameters)}
+
+
+# ----------------------------------------------------------------------------- parsing
+def parse_vary(spec: str) -> tuple[str, Any]:
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` -> ``(name, values)``.
+
+    ``COUNT >= 1`` evenly spaced values from ``START`` to ``STOP`` (``START < STOP`` unless
+    ``COUNT == 1``, which gives ``START`` alone); a comma list gives those values, numbers
+    or, for the reading variants (``ginner=printed,pi,gain``, ``inner_sign=1,-1``), words.
+    The values' ranges and the field's constraints are checked by
+    :func:`eha_lti.studies.grid_study`.
+    """
+    import numpy as np
+
+    from .studies import _field
+
+    if "=" not in spec:
+        raise ValueError(f"--vary expects NAME=START:STOP:COUNT or NAME=V1,V2,...; got {spec!r}")
+    name, text = (s.strip() for s in spec.split("=", 1))
+    f = _field(name, "--vary")
+    if not text:
+        raise ValueError(f"--vary {name}: no values given (expected START:STOP:COUNT or "
+                         "V1,V2,...)")
+    if f.metadata["kind"] == "choice":
+        if ":" in text:
+            raise ValueError(f"--vary {name}: a reading variant takes a comma list of "
+                             f"{', '.join(map(str, f.metadata['allowed']))}; got {text!r}")
+        return name, [v.strip() for v in text.split(",")]
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--vary {name}: expected START:STOP:COUNT; got {text!r}")
+        try:
+            start, stop = float(parts[0]), float(parts[1])
+        except ValueError as err:
+            raise ValueError(f"--vary {name}: START and STOP must be numbers "
+                             f"[{f.metadata['unit']}]; got {text!r}") from err
+        try:
+            count = int(parts[2])
+        except ValueError as err:
+            raise ValueError(f"--vary {name}: COUNT must be an integer >= 1; got "
+                             f"{parts[2]!r}") from err
+        if count < 1:
+            raise ValueError(f"--vary {name}: COUNT must be an integer >= 1; got {count}")
+        if not (math.isfinite(start) and math.isfinite(stop)):
+            raise ValueError(f"--vary {name}: START and STOP must be finite; got {text!r}")
+        if count == 1:
+            return name, [start]
+        if not start < stop:
+            raise ValueError(f"--vary {name}: START must be < STOP when COUNT > 1; got "
+                             f"{start:g}:{stop:g}")
+        return name, np.linspace(start, stop, count)
+    try:
+        return name, [float(v) for v in text.split(",")]
+    except ValueError as err:
+        raise ValueError(f"--vary {name}: values must be numbers [{f.metadata['unit']}]; got "
+                         f"{text!r}") from err
+
+
+def parse_tolerance(spec: str) -> tuple[str, float]:
+    """``NAME=10%`` (percent) or ``NAME=0.1`` (fraction) -> ``(name, 0.1)``."""
+    from .studies import _field
+
+    if "=" not in spec:
+        raise ValueError(f"--tol expects NAME=PERCENT% or NAME=FRACTION (e.g. beta_e=10%); got "
+                         f"{spec!r}")
+    name, text = (s.strip() for s in spec.split("=", 1))
+    _field(name, "--tol")
+    percent = text.endswith("%")
+    try:
+        value = float(text[:-1] if percent else text)
+    except ValueError as err:
+        raise ValueError(f"--tol {name}: expected a percentage (10%) or a fraction (0.1); got "
+                         f"{text!r}") from err
+    return name, value / 100.0 if percent else value
+
+
+def _positive_int(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1; got {value!r}")
+    return n
+
+
+def _seed(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0; got {value!r}")
+    return n
+
+
+def _executor(args: argparse.Namespace) -> Any:
+    return None if args.workers is None else ("serial" if args.workers == 1 else args.workers)
+
+
+def _dump(value: Any) -> str:
+    from .studies import _json_ready
+
+    return json.dumps(_json_ready(value), indent=2, allow_nan=False)
+
+
+def _fmt(v: Any, spec: str = ".4g") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if isinstance(v, float):
+        return format(v, spec)
+    return str(v)
+
+
+def _describe_axis(name: str, values: tuple) -> str:
+    unit = _FIELDS[name].metadata["unit"]
+    if _FIELDS[name].metadata["kind"] == "choice":
+        return f"{name} in {{{', '.join(map(str, values))}}}"
+    span = f"{values[0]:g}" if len(values) == 1 else f"{values[0]:g}..{values[-1]:g}"
+    return f"{name} [{unit}] {span} ({len(values)} values)"
+
+
+# ----------------------------------------------------------------------------- study
+_SYMBOL = {"stable": "S", "marginal": "m", "unstable": "U", None: "!"}
+
+
+def _print_study(study: Any, params: EHAParameters) -> None:
+    print(readings_summary(params))
+    print(f"study: {study.config} loop, "
+          + " x ".join(_describe_axis(n, a) for n, a in zip(study.names, study.axes, strict=True))
+          + f"; cuts: {', '.join(study.cuts) or 'none'}; limit cycles: "
+          + ("yes" if study.limit_cycles else "no")
+          + ("; simulation: yes" if study.simulate else ""))
+    counts = study.verdict_counts()
+    print(f"{len(study.rows)} points in {study.wall_time:.3g} s: "
+          + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    if counts["marginal"]:
+        print("marginal: a closed-loop pole on the imaginary axis (with an integrating Ginner, "
+              "the MIL loop's structural pole at the origin); column max_real_pole_excl_origin "
+              "gives the rest")
+    if study.limit_cycles:
+        with_lc = [r for r in study.rows if r["lc_count"]]
+        line = f"points with a predicted limit cycle: {len(with_lc)}"
+        if with_lc:
+            amps = [r["lc_amplitude_over_b"] for r in with_lc]
+            line += f" (largest θm/b from {min(amps):.4g} to {max(amps):.4g})"
+        print(line)
+    if len(study.names) == 2:
+        n1, n2 = study.names
+        print(f"map: rows {_describe_axis(n1, study.axes[0])}, columns "
+              f"{_describe_axis(n2, study.axes[1])}; S stable, m marginal, U unstable, "
+              "! failed")
+        verdicts = study.grid("verdict")
+        for i, value in enumerate(study.axes[0]):
+            print(f"  {_fmt(value):>10} {''.join(_SYMBOL[v] for v in verdicts[i])}")
+    else:
+        name = study.names[0]
+        head = f"{name:>12}  {'verdict':<9}{'max Re(p) [1/s]':>16}"
+        head += "".join(f"{'GM ' + c + ' [dB]':>18}" for c in study.cuts)
+        if study.limit_cycles:
+            head += f"{'cycles':>7}{'θm/b':>9}{'ω [rad/s]':>11}  stable"
+        print(head)
+        for r in study.rows:
+            line = f"{_fmt(r[name]):>12}  {_fmt(r['verdict']):<9}{_fmt(r['max_real_pole']):>16}"
+            line += "".join(f"{_fmt(r['gm_db_' + c], '.2f'):>18}" for c in study.cuts)
+            if study.limit_cycles:
+                line += (f"{_fmt(r['lc_count']):>7}{_fmt(r['lc_amplitude_over_b']):>9}"
+                         f"{_fmt(r['lc_omega']):>11}  {_fmt(r['lc_stable'])}")
+            print(line)
+    for r in study.errors[:10]:
+        where = ", ".join(f"{n}={_fmt(r[n])}" for n in study.names)
+        print(f"failed at {where}: {r['error']}")
+    if len(study.errors) > 10:
+        print(f"... and {len(study.errors) - 10} more failed points (see --csv or --json)")
+
+
+def _save_plot(study: Any, path: str) -> None:
+    from matplotlib.figure import Figure
+
+    from .io import write_atomic_with
+    from .studies import map_plot
+
+    fig = Figure(figsize=(7, 5), layout="constrained")
+    map_plot(study, ax=fig.add_subplot())
+    write_atomic_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+
+
+def _cmd_study(args: argparse.Namespace, params: EHAParameters) -> int:
+    from .studies import grid_study
+
+    vary: dict[str, Any] = {}
+    for spec in args.vary:
+        name, values = parse_vary(spec)
+        if name in vary:
+            raise ValueError(f"--vary {name} given twice")
+        vary[name] = values
+    if len(vary) > 2:
+        raise ValueError(f"--vary may be given for 1 or 2 parameters; got {len(vary)}: "
+                         f"{', '.join(vary)}")
+    study = grid_study(params, args.config, vary, cuts=args.cut or None,
+                       limit_cycles=not args.no_limit_cycles, executor=_executor(args))
+    if args.csv:
+        study.to_csv(args.csv)
+    if args.plot:
+        _save_plot(study, args.plot)
+    if args.json:
+        print(_dump({"config": study.config, "readings": params.readings(),
+                     "vary": dict(zip(study.names, study.axes, strict=True)),
+                     "cuts": study.cuts, "verdicts": study.verdict_counts(),
+                     "wall_time": study.wall_time, "rows": study.to_records()}))
+        return 0
+    _print_study(study, params)
+    for label, path in (("csv", args.csv), ("plot", args.plot)):
+        if path:
+            print(f"wrote {label}: {path}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- Monte Carlo
+def _fmt_p(label: str, p: Any) -> str:
+    return (f"{label} = {_fmt(p.estimate)} [{p.low:.4g}, {p.high:.4g}] "
+            f"({p.confidence:.0%} Wilson, {p.count}/{p.n})")
+
+
+def _cmd_montecarlo(args: argparse.Namespace, params: EHAParameters) -> int:
+    from .studies import DEFAULT_TOLERANCES, monte_carlo
+
+    tol: dict[str, float] = {}
+    for spec in args.tol:
+        name, value = parse_tolerance(spec)
+        if name in tol:
+            raise ValueError(f"--tol {name} given twice")
+        tol[name] = value
+    result = monte_carlo(params, args.config, args.n, args.seed, tol or dict(DEFAULT_TOLERANCES),
+                         args.distribution, executor=_executor(args),
+                         limit_cycles=not args.no_limit_cycles)
+    if args.csv:
+        result.to_csv(args.csv)
+    if args.json:
+        print(_dump({**result.summary(), "readings": params.readings(),
+                     "wall_time": result.wall_time}))
+        return 0
+    print(readings_summary(params))
+    spread = "±" if result.distribution == "uniform" else "1-sigma "
+    print(f"monte carlo: {result.config} loop, {result.n} samples, seed {result.seed}, "
+          f"{result.distribution}: "
+          + ", ".join(f"{name} {spread}{100 * t:.3g} %" for name, t in result.tol.items()))
+    counts = result.verdict_counts()
+    print(f"verdicts: {', '.join(f'{k} {v}' for k, v in counts.items())} "
+          f"({result.wall_time:.3g} s)")
+    print(_fmt_p("P(unstable)", result.p_unstable))
+    print(_fmt_p("P(unstable or marginal)", result.p_not_stable))
+    if result.p_limit_cycle is not None:
+        print(_fmt_p("P(limit cycle)", result.p_limit_cycle))
+        print(_fmt_p("P(stable limit cycle)", result.p_stable_limit_cycle))
+    for i, err in [(i, e) for i, e in enumerate(result.errors) if e is not None][:10]:
+        print(f"sample {i} failed: {err}")
+    if args.csv:
+        print(f"wrote csv: {args.csv}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- commands
+def add_commands(subparsers: Any,
+                 add_parameter_options: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Add ``study`` and ``montecarlo`` to the ``eha-lti`` subparsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``parser.add_subparsers(...)``.
+    add_parameter_options : callable
+        Adds the common parameter options (``--params``, ``--set``, readings) to a parser
+        (:func:`eha_lti.cli._add_parameter_options`).
+    """
+    ps = subparsers.add_parser(
+        "study", help="stability map over one or two parameters",
+        description="Closed-loop verdict, margins per cut and predicted limit cycles over a "
+                    "grid of one or two parameters (eha_lti.studies.grid_study).")
+    add_parameter_options(ps)
+    ps.add_argument("--config", choices=["speed", "conventional", "mil"], default="mil")
+    ps.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
+                    help="a varied parameter (once or twice): NAME=START:STOP:COUNT (COUNT "
+                         "values, START < STOP unless COUNT is 1) or NAME=V1,V2,... e.g. "
+                         "--vary KposMIL=1e4:5e5:50 --vary ginner=printed,pi,gain")
+    ps.add_argument("--cut", action="append", choices=["speed", "position", "backlash",
+                                                       "inner"],
+                    help="loop cut whose margins to compute (repeatable; default all)")
+    ps.add_argument("--no-limit-cycles", action="store_true",
+                    help="skip the limit-cycle prediction (linear analysis only)")
+    ps.add_argument("--plot", metavar="FILE.png", help="write the stability map as PNG")
+    ps.add_argument("--csv", metavar="FILE.csv", help="write one row per grid point as CSV")
+    ps.add_argument("--json", action="store_true", help="print JSON")
+    ps.add_argument("--workers", type=_positive_int, metavar="N",
+                    help="worker processes (default: one per CPU; 1 = in-process)")
+    ps.set_defaults(func=_cmd_study)
+
+    pm = subparsers.add_parser(
+        "montecarlo", help="probability of instability under parameter tolerances",
+        description="Monte Carlo over parameter tolerances: probability of instability and "
+                    "of a limit cycle with Wilson intervals (eha_lti.studies.monte_carlo).")
+    add_parameter_options(pm)
+    pm.add_argument("--config", choices=["speed", "conventional", "mil"], default="mil")
+    pm.add_argument("--n", type=_positive_int, default=1000,
+                    help="number of samples (default 1000)")
+    pm.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    pm.add_argument("--tol", action="append", default=[], metavar="NAME=VALUE",
+                    help="relative tolerance, as a percentage (beta_e=10%%) or a fraction "
+                         "(beta_e=0.1); repeatable; default ±10 %% on beta_e, L, xi, B")
+    pm.add_argument("--distribution", choices=["uniform", "normal"], default="uniform",
+                    help="uniform within ±tol, or normal with 1-sigma tol")
+    pm.add_argument("--no-limit-cycles", action="store_true",
+                    help="skip the limit-cycle prediction (verdicts only)")
+    pm.add_argument("--csv", metavar="FILE.csv", help="write one row per sample as CSV")
+    pm.add_argument("--json", action="store_true", help="print JSON")
+    pm.add_argument("--workers", type=_positive_int, metavar="N",
+                    help="worker processes (default: one per CPU; 1 = in-process)")
+    pm.set_defaults(func=_cmd_montecarlo)
