@@ -19,7 +19,7 @@ import numpy as np
 
 from eha_lti import EHAParameters
 from eha_lti.describing import BacklashNonlinearity
-from eha_lti.limit_cycles import find_limit_cycles
+from eha_lti.limit_cycles import cut_loop, find_limit_cycles
 from eha_lti.loops import frequency_response
 from eha_lti.plant import eha_nonlinear_plant, eha_plant
 from eha_lti.simulate import Nonlinearities
@@ -41,8 +41,9 @@ def analyse(K: float = 1e5, T1: float = 0.004, T2: float = 0.002, b: float = 0.0
     blocks = controller(p, K, T1, T2)
     # loop cut at the backlash: the plant takes the pump speed as an input
     cut = control.interconnect([eha_plant(p, backlash_cut=True), *blocks],
-                               inplist=["omega_p"], outlist=["omega_m"], check_unused=False)
-    L = -cut  # closes as 1 + N·L = 0 with ωp = N·ωm
+                               inplist=["omega_p"], outlist=["omega_m"], inputs=["omega_p"],
+                               outputs=["omega_m"], check_unused=False)
+    L = cut_loop(cut, "omega_p", "omega_m")  # -ωm/ωp: closes as 1 + N·L = 0, ωp = N·ωm
     A = b * (1.0 + np.logspace(-6, 4, 600))
     w = np.logspace(-1, 4.5, 3000)
     cycles = find_limit_cycles(L, BacklashNonlinearity(b), A, w)

@@ -182,3 +182,14 @@ def test_brentq_sanity_of_gb_inverse():
     assert np.all(np.diff(describing.Gb(r * B, B)) > 0)
     a0 = brentq(lambda a: float(describing.Gb(a, B)) - 0.5, 1.0001 * B, 100 * B)
     assert float(describing.Gb(a0, B)) == pytest.approx(0.5)
+
+
+def test_cut_loop_by_signal_names():
+    sys = control.tf([2.0], [1.0, 1.0], inputs="omega_p", outputs="omega_m")
+    assert complex(lc.cut_loop(sys)(0)) == pytest.approx(-2.0)
+    with pytest.raises(ValueError, match="no input named 'omega_p'; its inputs are u"):
+        lc.cut_loop(control.tf([1.0], [1.0, 1.0], inputs="u", outputs="omega_m"))
+    with pytest.raises(ValueError, match="no output named 'omega_m'"):
+        lc.cut_loop(control.tf([1.0], [1.0, 1.0], inputs="omega_p", outputs="y"))
+    with pytest.raises(TypeError, match="python-control LTI system"):
+        lc.cut_loop("loop")

@@ -48,6 +48,7 @@ __all__ = [
     "AmplitudeMargins",
     "as_df",
     "as_siso_ss",
+    "cut_loop",
     "sweep_response",
     "find_limit_cycles",
     "limit_cycle_stable",
@@ -97,6 +98,41 @@ def as_siso_ss(L: Any) -> control.StateSpace:
         return control.ss(L)
     except ValueError as err:
         raise ValueError(f"the loop must be proper: {err}") from err
+
+
+def cut_loop(system: Any, input: str = "omega_p", output: str = "omega_m"
+             ) -> control.StateSpace:
+    """``L = -output/input`` of a user's interconnected system, by signal name.
+
+    For a loop closed around :func:`eha_lti.plant.eha_plant` with ``backlash_cut=True`` the
+    defaults give the backlash cut ``L = -ωm/ωp`` that closes as ``1 + N·L = 0``.
+
+    Raises
+    ------
+    TypeError
+        ``system`` is not a python-control LTI system.
+    ValueError
+        ``system`` has no input ``input`` or no output ``output`` (the message lists the
+        signals it has).
+
+    Examples
+    --------
+    >>> import control
+    >>> from eha_lti.limit_cycles import cut_loop
+    >>> sys = control.tf([2.0], [1.0, 1.0], inputs="omega_p", outputs="omega_m")
+    >>> float(cut_loop(sys)(0).real)
+    -2.0
+    """
+    if not isinstance(system, control.LTI):
+        raise TypeError(f"the loop must be a python-control LTI system; got "
+                        f"{type(system).__name__}")
+    if input not in system.input_labels:
+        raise ValueError(f"the system has no input named {input!r}; its inputs are "
+                         f"{', '.join(system.input_labels)}")
+    if output not in system.output_labels:
+        raise ValueError(f"the system has no output named {output!r}; its outputs are "
+                         f"{', '.join(system.output_labels)}")
+    return as_siso_ss(-system[output, input])
 
 
 def as_df(nonlinearity: Any) -> DFCallable:
