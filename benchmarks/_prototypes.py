@@ -13,14 +13,21 @@ Nothing here is imported by the package or the tests.
   ``numerical_df`` then runs its generic Python step loop, which was the only route before.
 - :func:`nonlinear_iosystem_creeping` -- the previous ``simulate.nonlinear_iosystem``: a stuck
   velocity only stops changing (the body creeps at up to its Karnopp band).
+- :func:`python_control_loops` -- the previous ``loops`` route: every closed and open loop
+  through ``control.interconnect`` (numerical linearisation), the blocks rebuilt and the
+  closed-loop poles recomputed at every call (no caches).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 
+import control
 import numpy as np
 
+from eha_lti import loops
 from eha_lti.describing import _positive_array
 
 _TWO_PI = 2.0 * math.pi
@@ -99,3 +106,26 @@ def nonlinear_iosystem_creeping(params, config: str = "conventional"):
 
     return control.nlsys(updfcn, outfcn, inputs=["xd"], outputs=list(sim._SIGNALS),
                          states=list(sim.STATE_NAMES), name=f"{config}_nonlinear_creeping")
+
+
+@contextlib.contextmanager
+def python_control_loops() -> Iterator[None]:
+    """Inside the block, ``eha_lti.loops`` closes its loops as it did before the change.
+
+    ``control.interconnect`` instead of the closed-form ``_blockalgebra.interconnect``, and
+    no caches of blocks or poles.  Restored on exit.
+    """
+    saved = (loops._blockalgebra.interconnect, loops._blocks_cached,
+             loops._closed_loop_poles_cached)
+
+    def interconnect(blocks, name, **kwargs):
+        return control.interconnect(blocks, name=name, **kwargs)
+
+    loops._blockalgebra.interconnect = interconnect
+    loops._blocks_cached = saved[1].__wrapped__
+    loops._closed_loop_poles_cached = saved[2].__wrapped__
+    try:
+        yield
+    finally:
+        (loops._blockalgebra.interconnect, loops._blocks_cached,
+         loops._closed_loop_poles_cached) = saved

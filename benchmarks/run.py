@@ -553,6 +553,85 @@ def _case5_config(rows: list[Row], cfg: str, reps_alt: int) -> None:
     rows.append(z)
 
 
+def _row_differences(r1, r2, skip: tuple[str, ...] = ()) -> tuple[int, float]:
+    """(number of differing values, largest relative difference of the numeric ones)."""
+    n, worst = 0, 0.0
+    for a, b in zip(r1, r2, strict=True):
+        for k in a:
+            if k in skip:
+                continue
+            x, y = a[k], b[k]
+            if x == y or (isinstance(x, float) and isinstance(y, float)
+                          and np.isnan(x) and np.isnan(y)):
+                continue
+            n += 1
+            if isinstance(x, float) and isinstance(y, float):
+                worst = max(worst, abs(x - y) / max(abs(y), 1e-300))
+            else:
+                log(f"  differs: {k} = {x!r} against {y!r}")
+                worst = float("inf")
+    return n, worst
+
+
+def case7(rows: list[Row], n_side: int = 100) -> None:
+    log(f"case 7: linear grid study {n_side} x {n_side}, serial and 2 workers")
+    from eha_lti.studies import grid_study
+
+    vary = {"KposMIL": np.linspace(1e4, 5e5, n_side), "Kinner": np.linspace(0.0, 1.0, n_side)}
+    opts = {"limit_cycles": False, "progress": False}
+    grid_study(P0, "mil", {"Kinner": [0.1, 0.2]}, executor="serial", **opts)  # warm-up
+    t0 = time.perf_counter()
+    serial = grid_study(P0, "mil", vary, executor="serial", **opts)
+    t_serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pooled = grid_study(P0, "mil", vary, executor=2, **opts)  # pool start-up included
+    t_pool = time.perf_counter() - t0
+    n_diff, worst = _row_differences(serial.rows, pooled.rows)
+    same = "yes (bit-identical rows)" if serial == pooled else (
+        f"no ({n_diff} values differ, max rel {worst:.1e})")
+    counts = serial.verdict_counts()
+    row = Row(f"7 grid_study {n_side}x{n_side} linear, 2 workers vs serial", t_pool, t_serial,
+              ">=1.5x", 1.5, same)
+    row.notes.append(
+        f"7: grid_study(EHAParameters(), 'mil', KposMIL = linspace(1e4, 5e5, {n_side}) x "
+        f"Kinner = linspace(0, 1, {n_side}), limit_cycles=False): verdict, largest pole and "
+        f"the margins of all 4 cuts at each of {n_side * n_side} points; 1 run each "
+        f"(about {t_serial:.0f} s serial).  'alternative' = the same study serial, "
+        f"'eha_lti' = executor=2 (a 2-process 'spawn' pool, its start-up included); the "
+        f"ratio is the speed-up.  Verdicts: {counts}.  Serial "
+        f"{t_serial / len(serial.rows) * 1e3:.1f} ms a point, 2 workers "
+        f"{t_pool / len(pooled.rows) * 1e3:.1f} ms.")
+    rows.append(row)
+
+    # The previous route (control.interconnect, no caches) on a sub-grid, extrapolated.
+    step_k, step_i = 10, 20
+    sub = {"KposMIL": vary["KposMIL"][::step_k], "Kinner": vary["Kinner"][::step_i]}
+    with proto.python_control_loops():
+        t0 = time.perf_counter()
+        old = grid_study(P0, "mil", sub, executor="serial", **opts)
+        t_old = time.perf_counter() - t0
+    n_sub = len(old.rows)
+    t_old_full = t_old * len(serial.rows) / n_sub
+    by_values = {(r["KposMIL"], r["Kinner"]): r for r in serial.rows}
+    ref = [by_values[(r["KposMIL"], r["Kinner"])] for r in old.rows]
+    verdicts_same = all(a["verdict"] == b["verdict"] for a, b in zip(old.rows, ref, strict=True))
+    n_diff, worst = _row_differences(ref, old.rows, skip=("index",))
+    ok = verdicts_same and worst <= 1e-6
+    r = Row(f"7b grid_study {n_side}x{n_side} serial vs control.interconnect route", t_serial,
+            t_old_full, ">=5x", 5.0,
+            ("yes" if ok else "no") + f" (verdicts {'equal' if verdicts_same else 'differ'}, "
+            f"max rel {worst:.1e})")
+    r.notes.append(
+        f"7b: the previous loops route (benchmarks/_prototypes.py python_control_loops: "
+        f"control.interconnect, whose matrices come from numerical linearisation, with the "
+        f"blocks rebuilt and the poles recomputed at every call) timed on a "
+        f"{len(sub['KposMIL'])} x {len(sub['Kinner'])} sub-grid of the same values "
+        f"({n_sub} points, {t_old:.1f} s, {t_old / n_sub * 1e3:.0f} ms a point) and scaled "
+        f"linearly to {len(serial.rows)} points; 'same' compares its rows with the serial "
+        f"study's rows at the same values ({n_diff} values differ beyond bit equality).")
+    rows.append(r)
+
+
 def case6(reps: int) -> dict:
     log("case 6: scaling")
     L = open_loop(P0, "conventional", "backlash")
@@ -661,7 +740,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
                     help="one repetition of the slow python-control routes")
+    ap.add_argument("--cases", default="1,2,3,4,5,6,7",
+                    help="comma-separated cases to run (default: all; results.md is "
+                         "written only for a full run)")
+    ap.add_argument("--grid", type=int, default=100,
+                    help="side of case 7's grid study (default 100, as specified)")
     args = ap.parse_args(argv)
+    cases = {c.strip() for c in args.cases.split(",") if c.strip()}
+    if not cases <= set("1234567"):
+        ap.error(f"--cases: unknown case(s) {sorted(cases - set('1234567'))}; allowed 1-7")
+    full = cases == set("1234567") and args.grid == 100
     reps_alt = 1 if args.quick else 3
     t_start = time.perf_counter()
     env = environment()
@@ -674,13 +762,21 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[Row] = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        case1(rows, reps_alt)
-        case2(rows, max(reps_alt, 5))
-        case3(rows, reps_alt)
-        case4(rows, reps_alt)
-        case5(rows, reps_alt, first_call)
-        sc = case6(reps=11)
-    plot_scaling(sc, HERE / "scaling.png")
+        if "1" in cases:
+            case1(rows, reps_alt)
+        if "2" in cases:
+            case2(rows, max(reps_alt, 5))
+        if "3" in cases:
+            case3(rows, reps_alt)
+        if "4" in cases:
+            case4(rows, reps_alt)
+        if "5" in cases:
+            case5(rows, reps_alt, first_call)
+        if "7" in cases:
+            case7(rows, args.grid)
+        sc = case6(reps=11) if "6" in cases else None
+    if sc is not None:
+        plot_scaling(sc, HERE / "scaling.png")
     total = time.perf_counter() - t_start
     load_end = " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -697,7 +793,7 @@ def main(argv: list[str] | None = None) -> int:
             return "linear"
         return "super-linear"
 
-    scaling_lines = [
+    scaling_lines = [] if sc is None else [
         "sweep_response (conventional loop), median [min]: "
         + ", ".join(f"{n:.0e} pts {t * 1e3:.2f} [{tm * 1e3:.2f}] ms"
                     for n, t, tm in sc["sweep"])
@@ -779,7 +875,12 @@ def main(argv: list[str] | None = None) -> int:
         f"Missed targets: {', '.join(missed) if missed else 'none'}.",
         "",
     ]
-    (HERE / "results.md").write_text("\n".join(md), encoding="utf-8")
+    if not full:
+        log("a partial run (--cases/--grid): results.md and scaling.png left as they were")
+        return 0
+    from eha_lti.io import write_atomic
+
+    write_atomic(HERE / "results.md", "\n".join(md))
     log(f"wrote {HERE / 'results.md'} and {HERE / 'scaling.png'}")
     return 0
 

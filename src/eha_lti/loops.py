@@ -38,6 +38,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,7 +46,7 @@ from typing import Any
 import control
 import numpy as np
 
-from . import transfer
+from . import _blockalgebra, transfer
 from .parameters import EHAParameters
 
 __all__ = [
@@ -212,10 +213,19 @@ def _controller_blocks(params: EHAParameters, config: str) -> list[Any]:
 
 
 def _blocks(params: EHAParameters, config: str, N: float) -> list[Any]:
+    return list(_blocks_cached(params, config, N))
+
+
+@functools.lru_cache(maxsize=32)
+def _blocks_cached(params: EHAParameters, config: str, N: float) -> tuple[Any, ...]:
+    # Cached: a study point asks for the same blocks for its closed loop and every cut.  The
+    # blocks are shared, never modified (cuts rename inputs on copies).
     blocks = plant_blocks(params, N, position=config != "speed")
     blocks += _controller_blocks(params, config)
     # Name the block that consumes omega_p so that the backlash cut can find it.
-    return [b.copy(name="pump_flow") if b.name == "pump" else b for b in blocks]
+    blocks = [b.copy(name="pump_flow") if b.name == "pump" else b for b in blocks]
+    return tuple(b if isinstance(b, control.StateSpace) else control.ss(b, name=b.name)
+                 for b in blocks)
 
 
 def _rename_input(block: Any, old: str, new: str) -> Any:
@@ -264,9 +274,9 @@ def closed_loop(params: EHAParameters, config: str = "mil", N: float = 1.0
     outputs = ["xdot", "omega_m", "omega_p", "F", "V_c"]
     if config != "speed":
         outputs = ["x", *outputs[:4], "omega_d", "V_c"]
-    return control.interconnect(_blocks(params, config, N), inplist=[ref, "TDB", "Ppipe"],
-                                outlist=outputs, inputs=[ref, "TDB", "Ppipe"], outputs=outputs,
-                                name=f"{config}_closed_loop")
+    return _blockalgebra.interconnect(_blocks(params, config, N), name=f"{config}_closed_loop",
+                                      inplist=[ref, "TDB", "Ppipe"], outlist=outputs,
+                                      inputs=[ref, "TDB", "Ppipe"], outputs=outputs)
 
 
 def open_loop(params: EHAParameters, config: str = "mil", cut: str = "backlash",
@@ -302,9 +312,10 @@ def open_loop(params: EHAParameters, config: str = "mil", cut: str = "backlash",
     cut_in = f"{signal}_in"
     blocks = [_rename_input(b, signal, cut_in) if b.name == block_name else b for b in blocks]
     neg = control.tf([-1.0], [1.0], inputs=returned, outputs=f"L_{cut}", name="minus")
-    return control.interconnect(blocks + [neg], inplist=[cut_in], outlist=[f"L_{cut}"],
-                                inputs=[cut_in], outputs=[f"L_{cut}"],
-                                name=f"L_{config}_{cut}", check_unused=False)
+    return _blockalgebra.interconnect(blocks + [neg], name=f"L_{config}_{cut}",
+                                      inplist=[cut_in], outlist=[f"L_{cut}"],
+                                      inputs=[cut_in], outputs=[f"L_{cut}"],
+                                      check_unused=False)
 
 
 # --------------------------------------------------------------------------- margins
@@ -347,8 +358,15 @@ def closed_loop_poles(params: EHAParameters, config: str = "mil", N: float = 1.0
     >>> bool(np.all(np.diff(poles.real) <= 0))
     True
     """
+    return _closed_loop_poles_cached(params, config, float(N)).copy()
+
+
+@functools.lru_cache(maxsize=32)
+def _closed_loop_poles_cached(params: EHAParameters, config: str, N: float) -> np.ndarray:
     poles = np.linalg.eigvals(closed_loop(params, config, N).A)
-    return poles[np.argsort(-poles.real, kind="stable")]
+    poles = poles[np.argsort(-poles.real, kind="stable")]
+    poles.setflags(write=False)
+    return poles
 
 
 def verdict(poles: np.ndarray, rtol: float = 1e-9) -> ClosedLoopVerdict:
