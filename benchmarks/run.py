@@ -554,7 +554,11 @@ def _case5_config(rows: list[Row], cfg: str, reps_alt: int) -> None:
 
 
 def _row_differences(r1, r2, skip: tuple[str, ...] = ()) -> tuple[int, float]:
-    """(number of differing values, largest relative difference of the numeric ones)."""
+    """(number of differing values, largest relative difference of the numeric ones).
+
+    Relative to max(|value|, 1e-9): values below 1e-9 are compared absolutely (the largest
+    real pole of a marginal point is the structural pole at 0, rounding noise of ±1e-15).
+    """
     n, worst = 0, 0.0
     for a, b in zip(r1, r2, strict=True):
         for k in a:
@@ -566,7 +570,7 @@ def _row_differences(r1, r2, skip: tuple[str, ...] = ()) -> tuple[int, float]:
                 continue
             n += 1
             if isinstance(x, float) and isinstance(y, float):
-                worst = max(worst, abs(x - y) / max(abs(y), 1e-300))
+                worst = max(worst, abs(x - y) / max(abs(y), 1e-9))
             else:
                 log(f"  differs: {k} = {x!r} against {y!r}")
                 worst = float("inf")
@@ -602,6 +606,53 @@ def case7(rows: list[Row], n_side: int = 100) -> None:
         f"{t_serial / len(serial.rows) * 1e3:.1f} ms a point, 2 workers "
         f"{t_pool / len(pooled.rows) * 1e3:.1f} ms.")
     rows.append(row)
+
+    # The cost of a point with the limit-cycle prediction on (serial, a 10 x 10 sub-grid).
+    lc_sub = {"KposMIL": vary["KposMIL"][::10], "Kinner": vary["Kinner"][::10]}
+    t0 = time.perf_counter()
+    lc = grid_study(P0, "mil", lc_sub, executor="serial", progress=False)
+    t_lc = time.perf_counter() - t0
+    lin_by = {(r["KposMIL"], r["Kinner"]): r for r in serial.rows}
+    lin_cols = [c for c in serial.columns if c != "index"]
+    lc_same = all(_row_differences([{c: lin_by[(r["KposMIL"], r["Kinner"])][c]
+                                     for c in lin_cols}], [{c: r[c] for c in lin_cols}])[0] == 0
+                  for r in lc.rows)
+    n_lc = sum(1 for r in lc.rows if (r["lc_count"] or 0) > 0)
+    row.notes.append(
+        f"7: with limit_cycles=True (n_amplitudes 300 x n_omega 1500, the defaults) a point "
+        f"costs {t_lc / len(lc.rows) * 1e3:.1f} ms serially (a 10 x 10 sub-grid, "
+        f"{t_lc:.1f} s; {n_lc} of its {len(lc.rows)} points have a predicted cycle), "
+        f"{t_lc / len(lc.rows) / (t_serial / len(serial.rows)):.1f}x the linear point; its "
+        f"linear columns {'equal' if lc_same else 'DIFFER from'} the linear study's "
+        f"bit for bit.")
+
+    # One loop: closed_loop(mil) on fresh parameter sets (so no cache hit), both routes.
+    from eha_lti import loops
+
+    fresh = [dataclasses.replace(P0, KposMIL=1e5 + i) for i in range(60)]
+    it = iter(fresh)
+    t_one, _ = bench(lambda: loops.closed_loop(next(it), "mil"), repeat=40)
+    it_old = iter(fresh[41:])
+    with proto.python_control_loops():
+        t_one_old, _ = bench(lambda: loops.closed_loop(next(it_old), "mil"), repeat=15,
+                                  warmup=1)
+    it_b = iter(fresh)
+    loops._blocks_cached.cache_clear()
+    t_blocks, _ = bench(lambda: loops._blocks(next(it_b), "mil", 1.0), repeat=40)
+    with proto.python_control_loops():
+        ref = loops.closed_loop(fresh[-1], "mil")
+    dev = max(float(np.max(np.abs(getattr(loops.closed_loop(fresh[-1], "mil"), m)
+                                  - getattr(ref, m)) / max(1.0, np.abs(getattr(ref, m)).max())))
+              for m in "ABCD")
+    c = Row("7c info: closed_loop(mil), closed form vs control.interconnect", t_one, t_one_old,
+            "", None, f"yes (max rel {dev:.0e})", info=True)
+    c.notes.append(
+        f"7c: loops.closed_loop(p, 'mil') on fresh parameter sets (no cache hit; blocks "
+        f"built each call, {t_blocks.median * 1e3:.1f} ms of it): closed form "
+        f"{t_one.median * 1e3:.1f} ms (40 runs), control.interconnect route "
+        f"{t_one_old.median * 1e3:.1f} ms (15 runs); matrices within {dev:.0e} of the "
+        f"largest entry.")
+    rows.append(c)
 
     # The previous route (control.interconnect, no caches) on a sub-grid, extrapolated.
     step_k, step_i = 10, 20

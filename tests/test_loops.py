@@ -135,6 +135,11 @@ def test_bad_arguments():
         loops.margins(P, "conventional", "inner")
     with pytest.raises(ValueError, match="backlash gain N must be a finite number >= 0"):
         loops.closed_loop(P, "mil", N=-0.5)
+    with pytest.raises(ValueError, match="backlash gain N must be a real number"):
+        loops.closed_loop_poles(P, "mil", N="1")
+    for fn in (loops.closed_loop, loops.closed_loop_poles, loops.open_loop, loops.margins):
+        with pytest.raises(ValueError, match="params must be an EHAParameters; got dict"):
+            fn(dataclasses.asdict(P), "mil")
 
 
 @pytest.mark.parametrize("config", loops.CONFIGS)
@@ -154,3 +159,14 @@ def test_frequency_response_on_a_large_grid(config):
         by_matmul = x[..., 0] @ L.C[0].astype(complex) + L.D[0, 0]
         np.testing.assert_allclose(h, by_matmul, rtol=2e-15, atol=0)
     assert loops.frequency_response(L, w.reshape(40, 50)).shape == (40, 50)
+
+
+def test_cut_with_zero_gain_has_no_crossings():
+    # Ginner = Kinner = 0 (the "gain" reading): the inner loop's L is identically 0, so
+    # there is nothing to cross; the margins are infinite and min |1 + L| = 1.
+    p = dataclasses.replace(P, ginner="gain", Kinner=0.0)
+    L = loops.open_loop(p, "mil", "inner")
+    assert np.all(loops.frequency_response(L, np.logspace(-2, 5, 50)) == 0)
+    m = loops.margins(p, "mil", "inner")  # filterwarnings=error: no log(0) warning
+    assert m.gm == np.inf and m.pm_deg == np.inf and m.sm == 1.0
+    assert m.crossings == {"gm": [], "omega_pc": [], "pm_deg": [], "omega_gc": []}

@@ -2,8 +2,8 @@
 
 Every notebook under ``notebooks/`` must be saved without outputs and without execution counts
 (they are run, not stored, by ``pytest --nbmake notebooks``), and the set of notebooks is the
-four of the frequency-response study (issue 5), each importing from ``eha_lti`` and ending with
-an assertion cell on its key numbers.
+four of the frequency-response study (issue 5) and the parameter studies (issue 8), each
+importing from ``eha_lti`` and ending with an assertion cell on its key numbers.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ EXPECTED = {
     "02_describing_function.ipynb",
     "03_limit_cycles.ipynb",
     "04_paper_figures.ipynb",
+    "05_parameter_studies.ipynb",
 }
 
 
@@ -33,7 +34,7 @@ def _read(path: Path) -> nbformat.NotebookNode:
     return nb
 
 
-def test_exactly_the_four_notebooks() -> None:
+def test_exactly_the_expected_notebooks() -> None:
     found = {p.name for p in _notebook_paths()}
     assert found == EXPECTED, (
         f"notebooks/ must hold exactly {sorted(EXPECTED)}; "

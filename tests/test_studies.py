@@ -5,6 +5,7 @@ reproducibility and Wilson intervals, recorded failures, early errors, the CLI h
 import argparse
 import concurrent.futures as cf
 import csv
+import dataclasses
 import json
 import math
 
@@ -198,6 +199,21 @@ def test_default_executor_is_a_process_pool(monkeypatch):
     assert studies._resolve_executor(None, 10) == (None, False, 1)
 
 
+def test_pool_refused_when_main_program_is_not_a_file(monkeypatch):
+    # python - <<EOF: spawned workers could not re-import "<stdin>"; refused before any work.
+    import sys
+
+    monkeypatch.setattr(sys.modules["__main__"], "__file__", "<stdin>", raising=False)
+    with pytest.raises(ValueError, match=r"executor: the default process pool cannot start "
+                                         r"here.*'<stdin>'.*executor='serial'"):
+        studies.grid_study(P, "conventional", {"KposConv": [5e4, 6e4]}, cuts=(),
+                           limit_cycles=False, executor=2)
+    # serial, a user's executor and a single point are unaffected
+    assert studies.grid_study(P, "conventional", {"KposConv": [5e4, 6e4]}, cuts=(),
+                              limit_cycles=False, executor="serial").verdict_counts()[
+        "stable"] == 2
+
+
 def test_dask_local_cluster_equals_serial(small_serial):
     from dask.distributed import Client, LocalCluster
 
@@ -309,6 +325,35 @@ def test_monte_carlo_with_limit_cycles_and_normal():
     assert 0 <= r.p_limit_cycle.low <= r.p_limit_cycle.estimate <= r.p_limit_cycle.high <= 1
     assert r.verdict_counts()["failed"] == 0
     json.dumps(r.summary(), allow_nan=False)
+
+
+def _mil_damping_boundary():
+    """B below which the MIL loop's poles off the origin cross into the right half-plane:
+    Brent's method on the largest real part of the closed-loop eigenvalues."""
+    from scipy.optimize import brentq
+
+    def moving_max(B):
+        poles = np.linalg.eigvals(loops.closed_loop(dataclasses.replace(P, B=B), "mil").A)
+        moving = poles[np.abs(poles) > 1e-9 * np.abs(poles).max()]
+        return float(moving.real.max())
+
+    return brentq(moving_max, 0.9 * P.B, P.B, xtol=1e-9 * P.B)
+
+
+def test_monte_carlo_probability_matches_exact_uniform_share():
+    # B uniform on ±10 % around the default: the MIL loop is unstable exactly for
+    # B < B_crit, with probability (B_crit/B0 - 0.9)/0.2; the estimate must cover it.
+    b_crit = _mil_damping_boundary()
+    exact = (b_crit / P.B - 0.9) / 0.2
+    assert 0.3 < exact < 0.6  # the default design sits about 1 % above the boundary
+    r = monte_carlo(P, "mil", n=400, seed=5, tol={"B": 0.10}, limit_cycles=False,
+                    executor="serial")
+    assert r.p_unstable.n == 400
+    assert r.p_unstable.low <= exact <= r.p_unstable.high, (r.p_unstable, exact)
+    # and sample by sample: unstable exactly when the drawn B is below the boundary
+    B = r.samples[:, list(r.names).index("B")]
+    np.testing.assert_array_equal(r.verdicts == "unstable", B < b_crit)
+    assert set(r.verdicts[B > b_crit]) == {"marginal"}  # the structural pole at 0
 
 
 @pytest.mark.parametrize("count,n", [(0, 10), (3, 10), (10, 10), (81, 263)])

@@ -30,6 +30,14 @@ Loop-breaking points (``cut``), each giving ``L`` such that the loop is ``1 + L 
 ``"inner"`` (MIL only)
     Ginner's output into the ωd junction; ``L = -ω_inner/ω_inner,in``.
 
+The blocks are python-control systems with named signals, and the connections are the ones
+``control.interconnect`` derives from the names; the closed matrices are formed in closed
+form on python-control's connection maps (:mod:`eha_lti._blockalgebra`: about 2 ms a loop
+instead of the 17 ms of python-control's numerical linearisation, plus 3 ms to build the
+blocks; the tests compare both on every loop and cut).  A point's blocks and closed-loop
+poles are cached (the last 32 parameter sets), since the margins of every cut need them;
+the returned systems are always new objects.
+
 References
 ----------
 .. [1] M. A. El Sayed and S. Habibi, "Inner-loop control for electro-hydraulic (EHA)
@@ -108,6 +116,12 @@ def _check_cut(config: str, cut: str) -> None:
     if cut not in _CUTS_BY_CONFIG[config]:
         raise ValueError(f"cut must be one of {', '.join(_CUTS_BY_CONFIG[config])} for "
                          f"config {config!r}; got {cut!r}")
+
+
+def _check_params(params: EHAParameters) -> EHAParameters:
+    if not isinstance(params, EHAParameters):
+        raise ValueError(f"params must be an EHAParameters; got {type(params).__name__}")
+    return params
 
 
 def _check_N(N: float) -> float:
@@ -213,7 +227,7 @@ def _controller_blocks(params: EHAParameters, config: str) -> list[Any]:
 
 
 def _blocks(params: EHAParameters, config: str, N: float) -> list[Any]:
-    return list(_blocks_cached(params, config, N))
+    return list(_blocks_cached(_check_params(params), config, _check_N(N)))
 
 
 @functools.lru_cache(maxsize=32)
@@ -358,7 +372,8 @@ def closed_loop_poles(params: EHAParameters, config: str = "mil", N: float = 1.0
     >>> bool(np.all(np.diff(poles.real) <= 0))
     True
     """
-    return _closed_loop_poles_cached(params, config, float(N)).copy()
+    _check_config(config)
+    return _closed_loop_poles_cached(_check_params(params), config, _check_N(N)).copy()
 
 
 @functools.lru_cache(maxsize=32)
@@ -544,7 +559,8 @@ def _crossings(L: control.StateSpace) -> dict[str, Any]:
     def f(x: float) -> complex:
         return complex(frequency_response(L, np.array([x]))[0])
 
-    mag = np.log(np.abs(h))
+    with np.errstate(divide="ignore"):  # |L| = 0 (e.g. a cut whose gain is 0): log -> -inf
+        mag = np.log(np.abs(h))
     gc = [brentq(lambda x: np.log(abs(f(x))), w[i], w[i + 1], xtol=1e-14 * w[i], rtol=1e-15)
           for i in np.nonzero(np.sign(mag[:-1]) * np.sign(mag[1:]) < 0)[0]]
     im = h.imag

@@ -302,6 +302,24 @@ def _check_simulate(simulate: Any, config: str) -> dict[str, Any] | None:
 
 
 # --------------------------------------------------------------------------- executors
+def _check_spawnable() -> None:
+    """Refuse, before any work, a process pool that the ``spawn`` method cannot start.
+
+    A spawned worker re-imports the parent's ``__main__`` from its file.  A program read from
+    standard input (``python - <<EOF``) or given with ``-c`` has a ``__main__.__file__`` that
+    names no file, and every worker would die at start-up.  (Jupyter and the interactive
+    prompt have no ``__file__`` and work.)
+    """
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is not None and not os.path.exists(path):
+        raise ValueError(
+            f"executor: the default process pool cannot start here: its 'spawn' workers "
+            f"re-import the main program from {path!r}, which is not a file (a program read "
+            f"from standard input?); pass executor='serial', or run the study from a script "
+            f"file or a notebook")
+
+
 def _resolve_executor(executor: Any, n_items: int) -> tuple[Any, bool, int]:
     """``(executor or None for in-process, whether we own it, workers assumed)``."""
     cpus = os.cpu_count() or 1
@@ -312,6 +330,7 @@ def _resolve_executor(executor: Any, n_items: int) -> tuple[Any, bool, int]:
             raise ValueError(f"executor as a worker count must be >= 1; got {executor!r}")
         if workers == 1 or n_items <= 1:
             return None, False, 1
+        _check_spawnable()
         return "pool", True, workers
     if isinstance(executor, str):
         if executor == "serial":

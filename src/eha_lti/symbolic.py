@@ -4,9 +4,9 @@ sympy carries the algebra: the block equations of [1] are written as a linear sy
 the signals (ωm, F, ẋ) with rational-function coefficients in ``s`` and solved exactly, then
 reduced to a minimal form with :func:`sympy.cancel` (``sympy.physics.control``'s
 ``Feedback(...).doit()`` can leave common factors in place).  This route is independent of
-:mod:`eha_lti.loops`, which closes the same loops numerically with ``control.interconnect``
-and writes the motor in its physical (current, speed) form rather than the paper's
-``Kc·G1·G2`` cascade; the tests hold one against the other.
+:mod:`eha_lti.loops`, which closes the same loops numerically on ``control.interconnect``'s
+connection structure and writes the motor in its physical (current, speed) form rather than
+the paper's ``Kc·G1·G2`` cascade; the tests hold one against the other.
 
 One bridge, :func:`to_transfer_function`, substitutes an :class:`EHAParameters` into an
 expression and returns a :class:`control.TransferFunction`.
