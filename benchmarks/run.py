@@ -556,8 +556,9 @@ def _case5_config(rows: list[Row], cfg: str, reps_alt: int) -> None:
 def _row_differences(r1, r2, skip: tuple[str, ...] = ()) -> tuple[int, float]:
     """(number of differing values, largest relative difference of the numeric ones).
 
-    Relative to max(|value|, 1e-9): values below 1e-9 are compared absolutely (the largest
-    real pole of a marginal point is the structural pole at 0, rounding noise of ±1e-15).
+    Relative to max(|value|, 1e-6): values below 1e-6 are compared absolutely (the largest
+    real pole of a marginal point is the structural pole at 0, rounding noise of ±1e-14 on
+    poles of magnitude up to 1e5, where the verdict's own tolerance is 1e-4).
     """
     n, worst = 0, 0.0
     for a, b in zip(r1, r2, strict=True):
@@ -570,7 +571,7 @@ def _row_differences(r1, r2, skip: tuple[str, ...] = ()) -> tuple[int, float]:
                 continue
             n += 1
             if isinstance(x, float) and isinstance(y, float):
-                worst = max(worst, abs(x - y) / max(abs(y), 1e-9))
+                worst = max(worst, abs(x - y) / max(abs(y), 1e-6))
             else:
                 log(f"  differs: {k} = {x!r} against {y!r}")
                 worst = float("inf")

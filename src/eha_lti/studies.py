@@ -20,9 +20,12 @@ that size; ``1`` is in-process), or ``None`` (default: a local
 :class:`~concurrent.futures.ProcessPoolExecutor` with ``os.cpu_count()`` workers, started
 with the ``"spawn"`` method and shut down at the end; in-process when there is one point
 or one CPU).  The points are sent in chunks of many points per task (``chunk_size``,
-default up to 50), so that the per-task overhead is small beside the 0.05-0.5 s a point
-costs; every chunk returns its rows with their indices and the result is reassembled by
-index, so it does not depend on the executor or on the order in which tasks finish.  A
+default up to 50), so that the per-task overhead is small beside what a point costs (on the
+project's 2-core machine about 23 ms for the MIL loop's verdict and four cuts' margins,
+35-43 ms with the limit cycles: ``python benchmarks/run.py``, case 7); every chunk returns its rows
+with their indices and the result is reassembled by index, so it does not depend on the
+executor or on the order in which tasks finish (a 100 × 100 study gives bit-identical rows
+serially and on 2 workers).  A
 point whose computation raises is recorded with its error message (column ``error``); a
 task that fails as a whole (a crashed worker) records its error on each of its points:
 nothing is dropped.
