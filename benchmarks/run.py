@@ -613,9 +613,9 @@ def case7(rows: list[Row], n_side: int = 100) -> None:
     t0 = time.perf_counter()
     lc = grid_study(P0, "mil", lc_sub, executor="serial", progress=False)
     t_lc = time.perf_counter() - t0
-    lin_by = {(r["KposMIL"], r["Kinner"]): r for r in serial.rows}
+    by_values = {(r["KposMIL"], r["Kinner"]): r for r in serial.rows}
     lin_cols = [c for c in serial.columns if c != "index"]
-    lc_same = all(_row_differences([{c: lin_by[(r["KposMIL"], r["Kinner"])][c]
+    lc_same = all(_row_differences([{c: by_values[(r["KposMIL"], r["Kinner"])][c]
                                      for c in lin_cols}], [{c: r[c] for c in lin_cols}])[0] == 0
                   for r in lc.rows)
     n_lc = sum(1 for r in lc.rows if (r["lc_count"] or 0) > 0)
@@ -664,7 +664,6 @@ def case7(rows: list[Row], n_side: int = 100) -> None:
         t_old = time.perf_counter() - t0
     n_sub = len(old.rows)
     t_old_full = t_old * len(serial.rows) / n_sub
-    by_values = {(r["KposMIL"], r["Kinner"]): r for r in serial.rows}
     ref = [by_values[(r["KposMIL"], r["Kinner"])] for r in old.rows]
     verdicts_same = all(a["verdict"] == b["verdict"] for a, b in zip(old.rows, ref, strict=True))
     n_diff, worst = _row_differences(ref, old.rows, skip=("index",))
@@ -827,7 +826,7 @@ def main(argv: list[str] | None = None) -> int:
         if "7" in cases:
             case7(rows, args.grid)
         sc = case6(reps=11) if "6" in cases else None
-    if sc is not None:
+    if sc is not None and full:
         plot_scaling(sc, HERE / "scaling.png")
     total = time.perf_counter() - t_start
     load_end = " ".join(f"{x:.2f}" for x in os.getloadavg())

@@ -35,9 +35,9 @@ The blocks are python-control systems with named signals, and the connections ar
 form on python-control's connection maps (:mod:`eha_lti._blockalgebra`: under 1 ms a loop
 instead of the 16-23 ms of python-control's numerical linearisation, plus about 3 ms to
 build the blocks, ``python benchmarks/run.py`` case 7c; the tests compare both on every
-loop and cut).  A point's blocks and closed-loop
-poles are cached (the last 32 parameter sets), since the margins of every cut need them;
-the returned systems are always new objects.
+loop and cut).  A point's blocks and closed-loop poles are cached (the last 32 parameter
+sets), since the margins of every cut need them; the returned systems are always new
+objects.
 
 References
 ----------

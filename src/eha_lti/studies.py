@@ -22,13 +22,12 @@ with the ``"spawn"`` method and shut down at the end; in-process when there is o
 or one CPU).  The points are sent in chunks of many points per task (``chunk_size``,
 default up to 50), so that the per-task overhead is small beside what a point costs (on the
 project's 2-core machine about 23 ms for the MIL loop's verdict and four cuts' margins,
-35-43 ms with the limit cycles: ``python benchmarks/run.py``, case 7); every chunk returns its rows
-with their indices and the result is reassembled by index, so it does not depend on the
-executor or on the order in which tasks finish (a 100 × 100 study gives bit-identical rows
-serially and on 2 workers).  A
-point whose computation raises is recorded with its error message (column ``error``); a
-task that fails as a whole (a crashed worker) records its error on each of its points:
-nothing is dropped.
+35-43 ms with the limit cycles: ``python benchmarks/run.py``, case 7); every chunk returns
+its rows with their indices and the result is reassembled by index, so it does not depend
+on the executor or on the order in which tasks finish (a 100 × 100 study gives
+bit-identical rows serially and on 2 workers).  A point whose computation raises is
+recorded with its error message (column ``error``); a task that fails as a whole (a
+crashed worker) records its error on each of its points: nothing is dropped.
 
 Scale-out beyond one machine uses Dask ``distributed`` through its
 ``concurrent.futures`` interface::
@@ -309,9 +308,9 @@ def _check_spawnable() -> None:
     """Refuse, before any work, a process pool that the ``spawn`` method cannot start.
 
     A spawned worker re-imports the parent's ``__main__`` from its file.  A program read from
-    standard input (``python - <<EOF``) or given with ``-c`` has a ``__main__.__file__`` that
-    names no file, and every worker would die at start-up.  (Jupyter and the interactive
-    prompt have no ``__file__`` and work.)
+    standard input (``python - <<EOF``) has ``__main__.__file__ == "<stdin>"``, which names no
+    file, and every worker would die at start-up.  (Jupyter, ``python -c`` and the
+    interactive prompt have no ``__file__`` and work.)
     """
     main = sys.modules.get("__main__")
     path = getattr(main, "__file__", None)
