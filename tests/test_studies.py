@@ -429,6 +429,30 @@ def test_cli_study_json_1d(capsys):
     assert data["rows"][0]["verdict"] == "stable"
 
 
+def test_cli_study_simulate_matches_direct_simulation(capsys, tmp_path):
+    # The sim columns of `study --simulate` against simulate() + measure_oscillation called
+    # directly on the same parameters (0.5 s of the square demand, second half measured).
+    from eha_lti.simulate import measure_oscillation, simulate
+
+    csv_path = tmp_path / "sim.csv"
+    assert _run(["study", "--config", "conventional", "--vary", "KposConv=7.5e4,6e5",
+                 "--cut", "position", "--no-limit-cycles", "--simulate", "square:1e-4:2",
+                 "--duration", "0.5", "--workers", "1", "--csv", str(csv_path)]) == 0
+    out = capsys.readouterr().out
+    assert "simulation: yes" in out and "sim θm/b" in out
+    with csv_path.open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["sim_oscillating"] for r in rows] == ["False", "True"]  # both branches below
+    for row, K in zip(rows, (7.5e4, 6e5), strict=True):
+        p = dataclasses.replace(P, KposConv=K)
+        osc = measure_oscillation(simulate(p, "conventional", "square:1e-4:2", duration=0.5,
+                                           output_dt=1e-4), "theta_m", (0.25, 0.5))
+        assert row["sim_oscillating"] == str(osc.oscillating)
+        if osc.oscillating:
+            assert float(row["sim_amplitude"]) == pytest.approx(osc.amplitude, rel=1e-12)
+            assert float(row["sim_omega"]) == pytest.approx(osc.omega, rel=1e-12)
+
+
 def test_cli_study_readings_table(capsys):
     assert _run(["study", "--config", "mil", "--vary", "ginner=printed,pi,gain",
                  "--inner-sign", "-1", "--cut", "position", "--no-limit-cycles"]) == 0
@@ -465,11 +489,24 @@ def test_cli_montecarlo(capsys, tmp_path):
      "1 or 2 parameters"),
     (["study", "--vary", "KposMIL=1:2:2", "--plot", "/no/such/dir/m.png", "--workers", "1",
       "--cut", "position", "--no-limit-cycles"], "folder '/no/such/dir' does not exist"),
+    (["study", "--vary", "KposMIL=1:2:2", "--csv", "/no/such/dir/m.csv"],
+     "--csv: cannot write '/no/such/dir/m.csv': folder '/no/such/dir' does not exist"),
+    (["montecarlo", "--csv", "/no/such/dir/mc.csv"], "--csv: cannot write"),
+    (["study", "--vary", "KposMIL=1:2:2", "--simulate", "sqaure:1"], "did you mean 'square'"),
+    (["study", "--vary", "KposMIL=1:2:2", "--simulate", "--duration", "0"],
+     "duration [s] must be a finite number > 0"),
+    (["study", "--vary", "KposMIL=1:2:2", "--duration", "2"], "--duration needs --simulate"),
+    (["study", "--config", "speed", "--vary", "Kp=30:40:2", "--simulate"],
+     "needs config conventional or mil"),
     (["montecarlo", "--tol", "beta_e=ten%"], "expected a percentage"),
     (["montecarlo", "--tol", "B=150%", "--n", "50"], "parameter B [N·s/m] must be a finite"),
     (["montecarlo", "--n", "0"], "must be an integer >= 1"),
 ])
-def test_cli_bad_input(argv, message):
+def test_cli_bad_input(argv, message, monkeypatch):
+    def no_work(*args, **kwargs):
+        raise AssertionError("a point was computed before the bad input was refused")
+
+    monkeypatch.setattr(studies, "_evaluate_chunk", no_work)
     with pytest.raises((ValueError, cli.CLIError)) as info:
         _run(argv)
     assert message in str(info.value)

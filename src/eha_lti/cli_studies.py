@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from .parameters import EHAParameters, readings_summary
@@ -119,6 +120,17 @@ def _seed(value: str) -> int:
     return n
 
 
+def _check_outputs(args: argparse.Namespace, *options: str) -> None:
+    """Refuse, before any work, an output file whose folder does not exist."""
+    for option in options:
+        path = getattr(args, option, None)
+        if path:
+            folder = Path(path).parent
+            if not folder.is_dir():
+                raise ValueError(f"--{option}: cannot write {path!r}: folder {str(folder)!r} "
+                                 "does not exist")
+
+
 def _executor(args: argparse.Namespace) -> Any:
     return None if args.workers is None else ("serial" if args.workers == 1 else args.workers)
 
@@ -186,13 +198,19 @@ def _print_study(study: Any, params: EHAParameters) -> None:
         head += "".join(f"{'GM ' + c + ' [dB]':>18}" for c in study.cuts)
         if study.limit_cycles:
             head += f"{'cycles':>7}{'θm/b':>9}{'ω [rad/s]':>11}  stable"
+        if study.simulate:
+            head += f"  {'sim θm/b':>9}{'sim ω':>9}"
         print(head)
         for r in study.rows:
             line = f"{_fmt(r[name]):>12}  {_fmt(r['verdict']):<9}{_fmt(r['max_real_pole']):>16}"
             line += "".join(f"{_fmt(r['gm_db_' + c], '.2f'):>18}" for c in study.cuts)
             if study.limit_cycles:
                 line += (f"{_fmt(r['lc_count']):>7}{_fmt(r['lc_amplitude_over_b']):>9}"
-                         f"{_fmt(r['lc_omega']):>11}  {_fmt(r['lc_stable'])}")
+                         f"{_fmt(r['lc_omega']):>11}  {_fmt(r['lc_stable']):<6}")
+            if study.simulate:
+                amp = "diverged" if r["sim_diverged"] else (
+                    _fmt(r["sim_amplitude_over_b"]) if r["sim_oscillating"] else "none")
+                line += f"  {amp:>9}{_fmt(r['sim_omega']):>9}"
             print(line)
     for r in study.errors[:10]:
         where = ", ".join(f"{n}={_fmt(r[n])}" for n in study.names)
@@ -224,8 +242,15 @@ def _cmd_study(args: argparse.Namespace, params: EHAParameters) -> int:
     if len(vary) > 2:
         raise ValueError(f"--vary may be given for 1 or 2 parameters; got {len(vary)}: "
                          f"{', '.join(vary)}")
+    _check_outputs(args, "csv", "plot")
+    simulate: Any = False
+    if args.simulate is not None:
+        simulate = {"demand": args.simulate, "duration": args.duration}
+    elif args.duration != 1.0:
+        raise ValueError("--duration needs --simulate")
     study = grid_study(params, args.config, vary, cuts=args.cut or None,
-                       limit_cycles=not args.no_limit_cycles, executor=_executor(args))
+                       limit_cycles=not args.no_limit_cycles, simulate=simulate,
+                       executor=_executor(args))
     if args.csv:
         study.to_csv(args.csv)
     if args.plot:
@@ -258,6 +283,7 @@ def _cmd_montecarlo(args: argparse.Namespace, params: EHAParameters) -> int:
         if name in tol:
             raise ValueError(f"--tol {name} given twice")
         tol[name] = value
+    _check_outputs(args, "csv")
     result = monte_carlo(params, args.config, args.n, args.seed, tol or dict(DEFAULT_TOLERANCES),
                          args.distribution, executor=_executor(args),
                          limit_cycles=not args.no_limit_cycles)
@@ -315,6 +341,13 @@ def add_commands(subparsers: Any,
                     help="loop cut whose margins to compute (repeatable; default all)")
     ps.add_argument("--no-limit-cycles", action="store_true",
                     help="skip the limit-cycle prediction (linear analysis only)")
+    ps.add_argument("--simulate", nargs="?", const="step:1e-4", metavar="DEMAND",
+                    help="also measure θm's oscillation in the nonlinear simulation at each "
+                         "point (small grids; DEMAND as for 'simulate --input', default "
+                         "step:1e-4)")
+    ps.add_argument("--duration", type=float, default=1.0, metavar="SECONDS",
+                    help="simulated time per point with --simulate (default 1; the "
+                         "oscillation is measured over its second half)")
     ps.add_argument("--plot", metavar="FILE.png", help="write the stability map as PNG")
     ps.add_argument("--csv", metavar="FILE.csv", help="write one row per grid point as CSV")
     ps.add_argument("--json", action="store_true", help="print JSON")
