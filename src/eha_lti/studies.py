@@ -25,9 +25,13 @@ project's 2-core machine about 23 ms for the MIL loop's verdict and four cuts' m
 35-43 ms with the limit cycles: ``python benchmarks/run.py``, case 7); every chunk returns
 its rows with their indices and the result is reassembled by index, so it does not depend
 on the executor or on the order in which tasks finish (a 100 × 100 study gives
-bit-identical rows serially and on 2 workers).  A point whose computation raises is
-recorded with its error message (column ``error``); a task that fails as a whole (a
-crashed worker) records its error on each of its points: nothing is dropped.
+bit-identical rows serially and on 2 workers).  Starting the default pool costs about 2 s
+(each spawned worker imports python-control, scipy and numba): with 23 ms a point serially
+and 12 ms on 2 workers, the pool pays off above about 200 linear points
+(``python benchmarks/run.py --cases 7 --grid 10``: 3.2 s on 2 workers against 2.4 s
+serially for 100 points).  A point whose computation raises is recorded with its error
+message (column ``error``); a task that fails as a whole (a crashed worker) records its
+error on each of its points: nothing is dropped.
 
 Scale-out beyond one machine uses Dask ``distributed`` through its
 ``concurrent.futures`` interface::
