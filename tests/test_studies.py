@@ -492,6 +492,7 @@ def test_cli_montecarlo(capsys, tmp_path):
     (["study", "--vary", "KposMIL=1:2:2", "--csv", "/no/such/dir/m.csv"],
      "--csv: cannot write '/no/such/dir/m.csv': folder '/no/such/dir' does not exist"),
     (["montecarlo", "--csv", "/no/such/dir/mc.csv"], "--csv: cannot write"),
+    (["montecarlo", "--tol", "B=5%", "--tol", "B=10%"], "--tol B given twice"),
     (["study", "--vary", "KposMIL=1:2:2", "--simulate", "sqaure:1"], "did you mean 'square'"),
     (["study", "--vary", "KposMIL=1:2:2", "--simulate", "--duration", "0"],
      "duration [s] must be a finite number > 0"),

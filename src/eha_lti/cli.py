@@ -185,11 +185,12 @@ def _cmd_sweep(args: argparse.Namespace, params: EHAParameters) -> int:
 
 
 def _check_folder(path: str, option: str) -> None:
-    from pathlib import Path
+    from .io import check_folder
 
-    folder = Path(path).parent
-    if not folder.is_dir():
-        raise CLIError(f"{option}: folder {str(folder)!r} does not exist")
+    try:
+        check_folder(path)
+    except ValueError as err:
+        raise CLIError(f"{option}: {err}") from None
 
 
 # ----------------------------------------------------------------------------- simulate

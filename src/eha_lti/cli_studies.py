@@ -15,7 +15,6 @@ import dataclasses
 import json
 import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from .parameters import EHAParameters, readings_summary
@@ -122,13 +121,27 @@ def _seed(value: str) -> int:
 
 def _check_outputs(args: argparse.Namespace, *options: str) -> None:
     """Refuse, before any work, an output file whose folder does not exist."""
+    from .io import check_folder
+
     for option in options:
         path = getattr(args, option, None)
         if path:
-            folder = Path(path).parent
-            if not folder.is_dir():
-                raise ValueError(f"--{option}: cannot write {path!r}: folder {str(folder)!r} "
-                                 "does not exist")
+            try:
+                check_folder(path)
+            except ValueError as err:
+                raise ValueError(f"--{option}: {err}") from None
+
+
+def _parse_repeated(specs: list[str], parse: Callable[[str], tuple[str, Any]],
+                    option: str) -> dict[str, Any]:
+    """``NAME=...`` options given repeatedly, as a mapping; a name given twice is refused."""
+    out: dict[str, Any] = {}
+    for spec in specs:
+        name, value = parse(spec)
+        if name in out:
+            raise ValueError(f"{option} {name} given twice")
+        out[name] = value
+    return out
 
 
 def _executor(args: argparse.Namespace) -> Any:
@@ -233,12 +246,7 @@ def _save_plot(study: Any, path: str) -> None:
 def _cmd_study(args: argparse.Namespace, params: EHAParameters) -> int:
     from .studies import grid_study
 
-    vary: dict[str, Any] = {}
-    for spec in args.vary:
-        name, values = parse_vary(spec)
-        if name in vary:
-            raise ValueError(f"--vary {name} given twice")
-        vary[name] = values
+    vary = _parse_repeated(args.vary, parse_vary, "--vary")
     if len(vary) > 2:
         raise ValueError(f"--vary may be given for 1 or 2 parameters; got {len(vary)}: "
                          f"{', '.join(vary)}")
@@ -277,12 +285,7 @@ def _fmt_p(label: str, p: Any) -> str:
 def _cmd_montecarlo(args: argparse.Namespace, params: EHAParameters) -> int:
     from .studies import DEFAULT_TOLERANCES, monte_carlo
 
-    tol: dict[str, float] = {}
-    for spec in args.tol:
-        name, value = parse_tolerance(spec)
-        if name in tol:
-            raise ValueError(f"--tol {name} given twice")
-        tol[name] = value
+    tol = _parse_repeated(args.tol, parse_tolerance, "--tol")
     _check_outputs(args, "csv")
     result = monte_carlo(params, args.config, args.n, args.seed, tol or dict(DEFAULT_TOLERANCES),
                          args.distribution, executor=_executor(args),

@@ -7,7 +7,30 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["write_atomic", "write_atomic_with"]
+__all__ = ["check_folder", "write_atomic", "write_atomic_with"]
+
+
+def check_folder(path: Path | str) -> Path:
+    """``path`` as a Path, after checking that its folder exists (before any work is done).
+
+    Raises
+    ------
+    ValueError
+        The folder does not exist.
+
+    Examples
+    --------
+    >>> from eha_lti.io import check_folder
+    >>> check_folder("/no/such/folder/out.txt")
+    Traceback (most recent call last):
+        ...
+    ValueError: cannot write '/no/such/folder/out.txt': folder '/no/such/folder' does not exist
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    return path
 
 
 def write_atomic(path: Path | str, text: str) -> None:
@@ -62,10 +85,8 @@ def write_atomic_with(path: Path | str, writer: Callable[[str], object]) -> None
     ...     print(path.read_text(), len(list(pathlib.Path(folder).iterdir())))  # untouched
     first 1
     """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise ValueError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
+    path = check_folder(path)
+    folder = path.parent
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
     except OSError as err:
