@@ -369,34 +369,99 @@ def _simulated_omega(pt: BranchPoint, dt: float, periods: int = 40) -> float:
     return measure_oscillation(r, "theta_m", window=(10 * T, periods * T)).omega
 
 
+def _one_period_defect(pt: BranchPoint, config: str, field: str, n_steps: int) -> float:
+    """How far one simulated period from a point's section state lands from it (relative to
+    θm's half peak-to-peak): an unstable orbit too returns, to the simulation's accuracy."""
+    from eha_lti.model import STATE_NAMES
+    from eha_lti.simulate import simulate
+
+    T = pt.period_s
+    r = simulate(dataclasses.replace(P, **{field: pt.value}), config, "step:0.0", duration=T,
+                 dt=T / n_steps, nonlinearities=BACKLASH_ONLY,
+                 x_init={n: pt.extra["state"][n] for n in STATE_NAMES})
+    return abs(float(r.theta_m[-1]) - pt.extra["state"]["theta_m"]) / pt.amplitude_half_ptp
+
+
 def test_exact_points_are_orbits_of_the_simulation(mil_exact):
     br = mil_exact
     assert br.found and len(br.points) >= 6 and br.reason.startswith("reached the end")
     assert all(pt.residual <= 1e-9 for pt in br.points)
-    assert all(pt.stable and pt.extra["largest_multiplier"] < 1 for pt in br.points)
-    for pt in (br.points[0], br.points[-1]):
+    stable = [pt for pt in br.points if pt.stable]
+    unstable = [pt for pt in br.points if pt.stable is False]
+    assert stable and unstable  # the branch is followed through its unstable parts
+    for pt in (stable[0], stable[-1]):
         errors = [abs(_simulated_omega(pt, dt) / pt.omega - 1) for dt in (1e-5, 5e-6)]
         # simulate resolves each switching to one step (first order in dt): within 0.1 %,
         # and no farther at the finer step than a rounding of the crossing count allows
         assert max(errors) < 1e-3 and errors[1] <= errors[0] + 1e-6
+    # an unstable orbit is one too: one simulated period returns to its state, the closer
+    # the finer the step
+    worst = max(unstable, key=lambda pt: pt.extra["largest_multiplier"])
+    defects = [_one_period_defect(worst, "mil", "KposMIL", n) for n in (4000, 16000)]
+    assert defects[1] < 1e-3 and defects[1] < defects[0]
     # the exact orbits have a second harmonic the DF ignores: ½ptp differs from |c1|
     assert all(pt.amplitude_half_ptp != pt.amplitude_first_harmonic for pt in br.points)
 
 
-def test_exact_mode_change_is_located():
-    """Between 2.28e5 and 2.3e5 the orbit goes from 4 to 8 impacts a period; at Table 2's
-    gain it is the orbit periodic_orbit finds from the describing function's start."""
+def test_exact_branch_turns_at_folds_and_meets_a_branch_point(mil_exact):
+    """Two folds (an S: three orbits coexist between them, the middle one unstable), then a
+    real multiplier through +1 with no fold: a branch point.  Past it the followed orbit is
+    unstable, and periodic_orbit from the describing function's start finds a different,
+    stable orbit at the same gain (one of those that branch off)."""
     from eha_lti.periodic import periodic_orbit
 
+    br = mil_exact
+    folds = br.events_of("fold")
+    assert len(folds) == 2
+    assert {(f.before.split()[0], f.after.split()[0]) for f in folds} == {
+        ("stable", "unstable"), ("unstable", "stable")}
+    values = br.values
+    i_fold = [int(np.argmin(np.abs(values - f.value))) for f in folds]
+    assert np.all(np.diff(values[:i_fold[0]]) > 0) and values[i_fold[0] + 1] < values[i_fold[0]]
+    branch_points = [e for e in br.events_of("stability") if "through +1" in e.description]
+    assert branch_points
+    last = br.points[-1]
+    assert last.stable is False
+    other = periodic_orbit(dataclasses.replace(P, KposMIL=last.value), "mil", BACKLASH_ONLY)
+    assert other.found and other.stable and abs(other.omega / last.omega - 1) > 1e-4
+
+
+def test_exact_branch_stalls_at_an_orbit_of_infinite_period():
+    """Approaching KposMIL ≈ 2.2967e5 the 4-impact orbit's period grows while the gain
+    stalls (the gap's unstable equilibrium, +52.2 1/s); the branch says so and continues
+    from an orbit solved afresh beyond, which a long simulation confirms."""
     br = continuation(P, "mil", "KposMIL", 2.26e5, 2.32e5, "exact",
                       nonlinearities=BACKLASH_ONLY, points=4)
-    [e] = br.events_of("mode")
-    assert (e.before.split(",")[0], e.after.split(",")[0]) == ("4 impacts", "8 impacts")
-    assert 2.28e5 <= e.value <= 2.3e5
-    at = {round(pt.value): pt for pt in br.points}
-    assert at[228000].extra["impacts"] == 4 and at[230000].extra["impacts"] == 8
-    ref = periodic_orbit(P, "mil", BACKLASH_ONLY)
-    assert at[230000].omega == pytest.approx(ref.omega, rel=1e-8)  # the shooting tolerance
+    stalls = [e for e in br.events_of("mode") if "stalls" in e.description]
+    assert len(stalls) >= 1 and stalls[0].before.startswith("4 impacts")
+    four = [pt for pt in br.points if pt.extra["impacts"] == 4]
+    assert 2.295e5 < four[-1].value < 2.298e5
+    assert four[-1].period_s > 1.5 * four[0].period_s
+    after = next(pt for pt in br.points if pt.value > four[-1].value + 1e3)
+    assert after.extra["impacts"] > 4 and after.stable
+    # the orbit lingers near the gap's unstable equilibrium: simulate converges slowly
+    errors = [abs(_simulated_omega(after, dt) / after.omega - 1) for dt in (1e-5, 2.5e-6)]
+    assert errors[1] < 1e-3 and errors[1] < errors[0]
+
+
+def test_exact_conventional_branch_folds_where_the_describing_function_does(conv_df):
+    """The conventional loop's stable exact orbit (from a start the describing function
+    cannot give: rest coexists with it) folds into the unstable one at the describing
+    function's fold within 1e-4; the unstable orbit returns after a simulated period."""
+    K = P.KposConv
+    br = continuation(P, "conventional", "KposConv", 4.05 * K, 3.9 * K, "exact",
+                      nonlinearities=BACKLASH_ONLY, points=8, orbit_start={"x": 1e-3})
+    assert br.found and all(pt.residual <= 1e-9 for pt in br.points)
+    [fold] = br.events_of("fold")
+    [df_fold] = conv_df.events_of("fold")
+    assert fold.value == pytest.approx(df_fold.value, rel=1e-4)
+    assert (fold.before.split()[0], fold.after.split()[0]) == ("stable", "unstable")
+    assert br.reason.startswith("turned back")
+    unstable = [pt for pt in br.points if pt.stable is False]
+    assert unstable and all(pt.extra["largest_multiplier"] > 1 for pt in unstable)
+    defects = [_one_period_defect(unstable[-1], "conventional", "KposConv", n)
+               for n in (2000, 8000)]
+    assert defects[1] < 1e-4 and defects[1] < defects[0]
 
 
 def test_exact_bad_input():

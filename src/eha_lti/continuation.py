@@ -765,6 +765,14 @@ class _Problem:
     tol: float = 1e-12
     axis: _Axis
     method: str = ""
+    #: halvings that locate a stability or mode change, and Brent's tolerance on a fold
+    #: (relative to the step): every evaluation is a corrected point
+    bisections: int = 30
+    fold_xtol: float = 1e-12
+    #: the shortest step along the curve before the corrector gives up there, and the
+    #: corrector's iterations
+    ds_min: float = _DS_MIN
+    max_iterations: int = _MAX_ITERATIONS
 
     def residual(self, y: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -778,6 +786,14 @@ class _Problem:
             J[:, i] = (self.residual(y + e) - self.residual(y - e)) / (2 * _FD_STEP)
         return J
 
+    def fresh_jacobian(self, y: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian` with nothing reused (for tangents and event searches)."""
+        return self.jacobian(y)
+
+    def begin_correction(self) -> None:
+        """A new correction starts (what :meth:`jacobian` may reuse within one is
+        dropped)."""
+
     def norm(self, r: np.ndarray) -> float:
         return float(np.max(np.abs(r)))
 
@@ -789,6 +805,30 @@ class _Problem:
         raise NotImplementedError
 
     def birth(self, y: np.ndarray, why: str, direction: float) -> BranchEvent | None:
+        return None
+
+    def mode_key(self, pt: BranchPoint) -> str | None:
+        """The character of a point whose change is a ``"mode"`` event (exact orbits)."""
+        return None
+
+    def crossing(self, before: BranchPoint, after: BranchPoint) -> str:
+        """What crosses the unit circle at a stability change (exact orbits), or ``""``."""
+        return ""
+
+    def restart(self, y: np.ndarray, tau: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, BranchPoint] | None:
+        """Where the corrector fails: the next point solved afresh, with its tangent and
+        its point (exact orbits), or None."""
+        return None
+
+    def stall(self, y: np.ndarray) -> str | None:
+        """Why the branch stalls at the accepted point ``y`` (exact orbits), or None."""
+        return None
+
+    def rebase(self, y: np.ndarray, tau: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last point and tangent in new unknowns, when the problem changes them (the
+        exact orbits' nodes placed again), else None."""
         return None
 
 
@@ -1173,19 +1213,20 @@ def _correct(problem: _Problem, y_pred: np.ndarray, tau: np.ndarray | None,
     """Newton's method on ``H(y) = 0`` with ``τ·(y - y_pred) = 0`` (or ``t`` fixed)."""
     y = y_pred.copy()
     n = problem.n
+    problem.begin_correction()
     try:
         r = problem.residual(y)
         r0 = problem.norm(r)
-        for it in range(1, _MAX_ITERATIONS + 1):
+        for it in range(1, problem.max_iterations + 1):
             J = problem.jacobian(y)
             if fixed_t:
-                du = np.linalg.solve(J[:, :n], -r)
+                du = _solve(J[:, :n], -r)
                 dy = np.concatenate([du, [0.0]])
             else:
                 assert tau is not None
                 A = np.vstack([J, tau])
                 rhs = np.concatenate([-r, [-float(tau @ (y - y_pred))]])
-                dy = np.linalg.solve(A, rhs)
+                dy = _solve(A, rhs)
             y = y + dy
             if not np.all(np.isfinite(y)):
                 return _Step(False, y, it)
@@ -1197,19 +1238,28 @@ def _correct(problem: _Problem, y_pred: np.ndarray, tau: np.ndarray | None,
                 return _Step(True, y, it, J)
     except (UserInputError, np.linalg.LinAlgError, FloatingPointError, ValueError,
             ZeroDivisionError, OverflowError):
-        return _Step(False, y, _MAX_ITERATIONS)
-    return _Step(False, y, _MAX_ITERATIONS)
+        return _Step(False, y, problem.max_iterations)
+    return _Step(False, y, problem.max_iterations)
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A x = b``: LU for a square ``A``; least squares for the consistent overdetermined
+    equations of exact orbits with symmetries (one equation per symmetry too many)."""
+    if A.shape[0] == A.shape[1]:
+        return np.linalg.solve(A, b)
+    return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
 def _tangent(J: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    """Unit null vector of ``J`` (n × n+1), oriented as ``previous`` (or ``t`` growing)."""
+    """Unit null vector of ``J`` (n × n+1, or more rows of rank n), oriented as
+    ``previous`` (or ``t`` growing)."""
     if previous is None:
         v = np.linalg.svd(J)[2][-1]
         return v if v[-1] >= 0 else -v
     A = np.vstack([J, previous])
     rhs = np.zeros(J.shape[0] + 1)
     rhs[-1] = 1.0
-    v = np.linalg.solve(A, rhs)
+    v = _solve(A, rhs)
     v = v / np.linalg.norm(v)
     return v if float(v @ previous) >= 0 else -v
 
@@ -1236,7 +1286,7 @@ class _Tracer:
     def run(self, y0: np.ndarray) -> _Trace:
         p = self.p
         ax = p.axis
-        J0 = p.jacobian(y0)
+        J0 = p.fresh_jacobian(y0)
         tau = _tangent(J0, None)
         ys, taus = [y0], [tau]
         points = [p.point(y0)]
@@ -1257,8 +1307,8 @@ class _Tracer:
             if ok:
                 assert step.J is not None
                 try:
-                    tau_new = _tangent(p.jacobian(y_new), tau)
-                except np.linalg.LinAlgError:
+                    tau_new = _tangent(p.fresh_jacobian(y_new), tau)
+                except (np.linalg.LinAlgError, _SegmentFailedError):
                     ok = False
             if ok:
                 moved = float(np.linalg.norm(y_new - (y + ds_try * tau)))
@@ -1269,9 +1319,12 @@ class _Tracer:
                 continue
             if not ok:
                 ds = ds_try / 2
-                if ds < _DS_MIN:
+                if ds < p.ds_min:
+                    if self._restart(ys, taus, points, events):
+                        ds = self.h
+                        continue
                     reason = (f"the corrector stopped converging at {self.text(y)} (the step "
-                              f"fell below {_DS_MIN:g})")
+                              f"fell below {p.ds_min:g})")
                     break
                 continue
             t_new = float(y_new[-1])
@@ -1283,21 +1336,52 @@ class _Tracer:
                 end = _correct(p, guess, None, fixed_t=True)
                 if not end.ok:
                     ds = ds_try / 2
-                    if ds < _DS_MIN:
+                    if ds < p.ds_min:
                         reason = (f"the corrector stopped converging at {self.text(y)} "
                                   f"near the end of the range")
                         break
                     continue
                 y_end = end.y
-                tau_end = _tangent(p.jacobian(y_end), tau)
-                self._accept(ys, taus, points, events, y_end, tau_end, float(
+                try:
+                    tau_end = _tangent(p.fresh_jacobian(y_end), tau)
+                    pt_end = p.point(y_end)
+                except _POINT_FAILURES:
+                    ds = ds_try / 2
+                    if ds < p.ds_min:
+                        reason = (f"the corrector stopped converging at {self.text(y)} "
+                                  f"near the end of the range")
+                        break
+                    continue
+                self._accept(ys, taus, points, events, y_end, tau_end, pt_end, float(
                     np.linalg.norm(y_end - y)))
                 reason = (f"reached the end of the range at {ax.text(ax.stop)}" if edge == 1.0
                           else f"turned back and left the range at its start, "
                                f"{ax.text(ax.start)}")
                 break
-            self._accept(ys, taus, points, events, y_new, tau_new, ds_try)
-            why = p.end(y_new)
+            try:
+                pt_new = p.point(y_new)
+            except _POINT_FAILURES:  # a solution whose orbit cannot be finished: shorter
+                ds = ds_try / 2
+                if ds < p.ds_min:
+                    if self._restart(ys, taus, points, events):
+                        ds = self.h
+                        continue
+                    reason = (f"the corrector stopped converging at {self.text(y)} (the step "
+                              f"fell below {p.ds_min:g})")
+                    break
+                continue
+            self._accept(ys, taus, points, events, y_new, tau_new, pt_new, ds_try)
+            rebased = p.rebase(ys[-1], taus[-1])
+            if rebased is not None:
+                ys[-1], taus[-1] = rebased
+            stalled = p.stall(ys[-1])
+            if stalled is not None:
+                if self._restart(ys, taus, points, events, stalled):
+                    ds = self.h
+                    continue
+                reason = f"{stalled}; no orbit solved afresh beyond it"
+                break
+            why = p.end(ys[-1])
             if why is not None:
                 event = p.birth(y_new, why, float(np.sign(tau_new[-1]) or 1.0))
                 if event is not None:
@@ -1313,6 +1397,8 @@ class _Tracer:
             return (f"ω left {_OMEGA_LIMITS[0]:g} ... {_OMEGA_LIMITS[1]:g} rad/s at {at}")
         if why == "amplitude":
             return f"the amplitude left 1e-6 ... 1e6 times its start value at {at}"
+        if why not in ("infinity", "edge"):  # the problem's own sentence
+            return why
         what = {"infinity": "the amplitude grew without bound",
                 "edge": "the amplitude fell to the dead-zone edge (θm → b)"}[why]
         if event is None:
@@ -1320,15 +1406,54 @@ class _Tracer:
         return (f"{what}: the branch ends at the linear stability boundary, "
                 f"{self.p.axis.text(event.value)}")
 
+    def _restart(self, ys: list[np.ndarray], taus: list[np.ndarray],
+                 points: list[BranchPoint], events: list[BranchEvent],
+                 stalled: str | None = None) -> bool:
+        """A step solved afresh where the corrector fails or the branch stalls
+        (:meth:`_Problem.restart`), its changes bracketed by the two points, not located."""
+        got = self.p.restart(ys[-1], taus[-1])
+        if got is None:
+            return False
+        y_r, tau_r, pt = got
+        prev = points[-1]
+        key0, key1 = self.p.mode_key(prev), self.p.mode_key(pt)
+        f = self.p.axis.field
+        where = (f"between {f} = {min(prev.value, pt.value):.6g} and "
+                 f"{max(prev.value, pt.value):.6g} (a step solved afresh: not located)")
+        changes = []
+        if stalled is not None:
+            changes.append(("mode", f"{stalled}; the branch continues from the orbit solved "
+                                    f"afresh at {f} = {pt.value:.6g}: {key0} → {key1}, ω "
+                                    f"{prev.omega:.5g} → {pt.omega:.5g} rad/s",
+                            str(key0), str(key1)))
+            key1 = key0  # said already
+        if prev.stable != pt.stable:
+            changes.append(("stability", f"stability changes {where}: {_brief(prev)} → "
+                                         f"{_brief(pt)}", prev.stability, pt.stability))
+        if key0 != key1:
+            changes.append(("mode", f"the mode sequence changes {where}: {key0} → {key1}",
+                            str(key0), str(key1)))
+        for kind, text, before, after in changes:
+            events.append(BranchEvent(
+                kind=kind, value=0.5 * (prev.value + pt.value),
+                omega=0.5 * (prev.omega + pt.omega),
+                amplitude_first_harmonic=0.5 * (prev.amplitude_first_harmonic
+                                                + pt.amplitude_first_harmonic),
+                description=text, before=before, after=after))
+        ys.append(y_r)
+        taus.append(tau_r)
+        points.append(pt)
+        self._progress(len(points), pt.value)
+        return True
+
     def _progress(self, n: int, value: float) -> None:
         if self.progress is not None:
             self.progress(n, value)
 
     def _accept(self, ys: list[np.ndarray], taus: list[np.ndarray], points: list[BranchPoint],
                 events: list[BranchEvent], y_new: np.ndarray, tau_new: np.ndarray,
-                ds: float) -> None:
+                pt: BranchPoint, ds: float) -> None:
         y, tau = ys[-1], taus[-1]
-        pt = self.p.point(y_new)
         prev = points[-1]
         fold = None
         if np.sign(tau[-1]) != np.sign(tau_new[-1]) and tau[-1] != 0 and tau_new[-1] != 0:
@@ -1337,6 +1462,11 @@ class _Tracer:
                 events.append(fold)
         if fold is None and prev.stable != pt.stable:
             ev = self._stability_change(y, tau, ds, prev, pt)
+            if ev is not None:
+                events.append(ev)
+        key = self.p.mode_key(prev)
+        if key is not None and key != self.p.mode_key(pt):
+            ev = self._mode_change(y, tau, ds, prev, pt)
             if ev is not None:
                 events.append(ev)
         ys.append(y_new)
@@ -1358,10 +1488,11 @@ class _Tracer:
             ys = self._along(y, tau, s)
             if ys is None:
                 raise _FailedError
-            return float(_tangent(self.p.jacobian(ys), tau)[-1])
+            return float(_tangent(self.p.fresh_jacobian(ys), tau)[-1])
 
         try:
-            s_star = brentq(phi, 0.0, ds, xtol=1e-12 * max(ds, 1e-300), rtol=1e-12)
+            s_star = brentq(phi, 0.0, ds, xtol=self.p.fold_xtol * max(ds, 1e-300),
+                            rtol=max(self.p.fold_xtol, 4 * np.finfo(float).eps))
             y_star = self._along(y, tau, s_star)
         except (_FailedError, ValueError):
             y_star = None
@@ -1378,39 +1509,87 @@ class _Tracer:
             before=before.stability, after=after.stability)
 
     def _bisect(self, y: np.ndarray, tau: np.ndarray, ds: float,
-                same: Callable[[BranchPoint], bool], iterations: int = 30
-                ) -> BranchPoint | None:
+                same: Callable[[BranchPoint], bool], before: BranchPoint, after: BranchPoint
+                ) -> tuple[BranchPoint, BranchPoint] | None:
+        """The two points that bracket a change along the corrector's path after
+        ``p.bisections`` halvings: the last one like ``before``, the first one like
+        ``after``.  None when, with many halvings, no point unlike ``before`` was met."""
         lo, hi = 0.0, ds
-        found: BranchPoint | None = None
-        for _ in range(iterations):
+        lo_pt, hi_pt, moved = before, after, False
+        for _ in range(self.p.bisections):
             mid = 0.5 * (lo + hi)
             ym = self._along(y, tau, mid)
             if ym is None:
-                return found
-            pt = self.p.point(ym)
+                break
+            try:
+                pt = self.p.point(ym)
+            except _POINT_FAILURES:
+                break
             if same(pt):
-                lo = mid
+                lo, lo_pt = mid, pt
             else:
-                hi, found = mid, pt
+                hi, hi_pt, moved = mid, pt, True
             if hi - lo <= 1e-9 * ds:
                 break
-        return found
+        if not moved and self.p.bisections > 2:
+            return None
+        return lo_pt, hi_pt
+
+    def _located(self, lo: BranchPoint, hi: BranchPoint) -> tuple[float, float, float, str]:
+        """Where a bracketed change is reported: the first point past it when the bracket
+        is tight (many halvings), else the middle of the bracket, with the bracket's text."""
+        if self.p.bisections > 2:
+            return hi.value, hi.omega, hi.amplitude_first_harmonic, self.p.axis.text(hi.value)
+        f = self.p.axis.field
+        return (0.5 * (lo.value + hi.value), 0.5 * (lo.omega + hi.omega),
+                0.5 * (lo.amplitude_first_harmonic + hi.amplitude_first_harmonic),
+                f"between {f} = {min(lo.value, hi.value):.6g} and "
+                f"{max(lo.value, hi.value):.6g}")
 
     def _stability_change(self, y: np.ndarray, tau: np.ndarray, ds: float,
                           before: BranchPoint, after: BranchPoint) -> BranchEvent | None:
-        located = self._bisect(y, tau, ds, lambda pt: pt.stable == before.stable)
-        if located is None:
+        bracket = self._bisect(y, tau, ds, lambda pt: pt.stable == before.stable, before,
+                               after)
+        if bracket is None:
             return None
+        value, omega, amp, where = self._located(*bracket)
         return BranchEvent(
-            kind="stability", value=located.value, omega=located.omega,
-            amplitude_first_harmonic=located.amplitude_first_harmonic,
-            description=(f"stability changes at {self.p.axis.text(located.value)}: "
-                         f"{_brief(before)} → {_brief(after)}"),
+            kind="stability", value=value, omega=omega, amplitude_first_harmonic=amp,
+            description=(f"stability changes {_at(where)}: {_brief(before)} → {_brief(after)}"
+                         + self.p.crossing(before, after)),
             before=before.stability, after=after.stability)
+
+    def _mode_change(self, y: np.ndarray, tau: np.ndarray, ds: float,
+                     before: BranchPoint, after: BranchPoint) -> BranchEvent | None:
+        key = self.p.mode_key
+        k0 = key(before)
+        bracket = self._bisect(y, tau, ds, lambda pt: key(pt) == k0, before, after)
+        if bracket is None:
+            return None
+        lo, hi = bracket
+        value, omega, amp, where = self._located(lo, hi)
+        return BranchEvent(
+            kind="mode", value=value, omega=omega, amplitude_first_harmonic=amp,
+            description=(f"the mode sequence changes {_at(where)}: {key(lo)} → {key(hi)} "
+                         f"(ω {lo.omega:.5g} → {hi.omega:.5g} rad/s, θm first harmonic "
+                         f"{lo.amplitude_first_harmonic:.4g} → "
+                         f"{hi.amplitude_first_harmonic:.4g} rad)"),
+            before=str(key(lo)), after=str(key(hi)))
+
+
+def _at(where: str) -> str:
+    return where if where.startswith("between") else f"at {where}"
 
 
 class _FailedError(Exception):
-    """The corrector failed inside an event search."""
+    """The corrector failed inside an event search, or a point could not be finished."""
+
+
+class _SegmentFailedError(ValueError):
+    """A segment of the shooting equations fails (a switching moved across a node)."""
+
+
+_POINT_FAILURES = (_FailedError, _SegmentFailedError)
 
 
 def _brief(pt: BranchPoint) -> str:
@@ -1426,6 +1605,7 @@ def continuation(params: EHAParameters, config: str, field: str, start: float, s
                  complex_df: bool = True, which: int = 0, points: int = 100,
                  max_step: float | None = None, max_points: int | None = None,
                  n_harmonics: int | None = None, max_harmonics: int = 60,
+                 orbit_start: Any = None,
                  progress: Callable[[int, float], None] | None = None) -> Branch:
     """Follow a limit cycle of ``config`` as ``field`` moves from ``start`` to ``stop``.
 
@@ -1469,6 +1649,11 @@ def continuation(params: EHAParameters, config: str, field: str, start: float, s
         converged in the count at the start (default: the converged count).
     max_harmonics : int
         ``"hb"``: the largest count tried at the start.
+    orbit_start : {"df", "simulation"}, array or mapping, optional
+        ``"exact"``: the start of :func:`eha_lti.periodic.periodic_orbit` at ``start``
+        (default: the describing function's cycle with the backlash, else or failing that
+        a simulation from rest).  A state reaches an orbit those starts miss (an unstable
+        one, or a stable one coexisting with rest).
     progress : callable, optional
         Called as ``progress(n_points, value)`` after every point.
 
@@ -1521,6 +1706,8 @@ def continuation(params: EHAParameters, config: str, field: str, start: float, s
     max_harmonics = check_int("max_harmonics", max_harmonics, 1)
     if n_harmonics is not None:
         n_harmonics = check_int("n_harmonics", n_harmonics, 1)
+    if method != "exact" and orbit_start is not None:
+        raise UserInputError(f"orbit_start applies to method='exact'; got method={method!r}")
     if method != "exact" and nonlinearities is not None:
         raise UserInputError(f"nonlinearities applies to method='exact'; method={method!r} "
                              f"takes the one nonlinearity at its cut (cut={cut!r})")
@@ -1545,7 +1732,7 @@ def continuation(params: EHAParameters, config: str, field: str, start: float, s
 
     if method == "exact":
         return _exact_branch(base, config, axis, nonlinearities, h, max_points, progress,
-                             result)
+                             result, orbit_start)
     if cut == "backlash" and q0.b <= 0:
         raise UserInputError("the backlash half-width b must be > 0 [rad] at the start for "
                              f"a describing-function branch (b = {q0.b!r})")
@@ -1695,158 +1882,299 @@ def _mode_key(pt: BranchPoint) -> str:
             f"{', '.join(sorted(pt.extra['mode_fractions']))}")
 
 
-# How many halvings of a step bracket an exact orbit's event (each costs an orbit), and the
-# longest transient of a solve from the previous orbit, in periods of that orbit.
-_EXACT_BISECTIONS = 1
-_TRANSIENT_PERIODS = 30.0
-# Newton iterations of a solve along the branch: from the previous orbit it converges in 1-3;
-# a solve that needs more has lost the orbit, and the step is halved instead.
+# How many halvings of a step bracket an exact orbit's mode or stability change, and
+# Brent's tolerance on its folds (relative to the step): each evaluation is an orbit.
+_EXACT_BISECTIONS = 2
+_EXACT_FOLD_XTOL = 1e-3
+# The step of t of the forward difference ∂H/∂t of the shooting equations.
+_EXACT_DT = 1e-6
+# A branch whose last points moved t by less than this fraction of its largest step stalls:
+# the next point is solved afresh.
+_STALL_POINTS = 6
+_STALL_FRACTION = 0.05
+# The shortest step along the curve (in the weighted unknowns) before a step is solved
+# afresh by periodic_orbit, and that solve's Newton iterations: from the previous orbit it
+# converges in 1-3; one that needs more has lost the orbit.
+_EXACT_DS_MIN = 1e-2
 _EXACT_NEWTON_ITERATIONS = 6
+# The corrector's iterations on the shooting equations: Newton from the predictor converges
+# in 1-3 where they are smooth.
+_EXACT_CORRECTOR_ITERATIONS = 5
+# The nodes are placed again once a switching has come within this fraction of the
+# distance from a node it was placed at (periodic_orbit's own rule): a predictor step
+# moving it farther would take it across the node.
+_EXACT_CLEARANCE = 0.25
+
+
+class _ExactProblem(_Problem):
+    """The multiple-shooting equations of :class:`eha_lti.periodic.ShootingEquations` with
+    the parameter: ``y = (w·x, t)``, ``x`` the shooting unknowns weighted so that a change of
+    the orbit's shape, of its period and of ``t`` weigh alike in the arclength (the nodes'
+    coordinates by ``1/√(their number)``, the period by ``1/T`` at the start)."""
+
+    method = "exact"
+    tol = 1e-10
+    bisections = _EXACT_BISECTIONS
+    fold_xtol = _EXACT_FOLD_XTOL
+    ds_min = _EXACT_DS_MIN
+    max_iterations = _EXACT_CORRECTOR_ITERATIONS
+
+    def __init__(self, base: EHAParameters, axis: _Axis, eq: Any, T_ref: float,
+                 h: float) -> None:
+        self.base, self.axis, self.T_ref, self.h = base, axis, T_ref, h
+        self.restarts = 0
+        self.history: list[tuple[float, float]] = []
+        self.meshes = 0
+        self._last: tuple[bytes, BranchPoint] | None = None
+        self._use(eq)
+
+    def _use(self, eq: Any) -> None:
+        self.eq = eq
+        x = eq.unknowns
+        self.n = x.size
+        i_T = eq.period_index
+        self.w = np.ones(self.n)
+        self.w[:i_T] = 1.0 / math.sqrt(i_T)
+        self.w[i_T] = 1.0 / self.T_ref
+        self.i_T = i_T
+        self.key: str | None = None  # the mode sequence the nodes were placed on
+        self.meshes += 1
+        self._memo: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
+        self._jt: tuple[float, np.ndarray] | None = None
+
+    def y_of(self, x: np.ndarray, t: float) -> np.ndarray:
+        return np.concatenate([x * self.w, [t]])
+
+    def q(self, t: float) -> EHAParameters:
+        return self.axis.params(self.base, t)
+
+    def _residual(self, x: np.ndarray, t: float) -> np.ndarray:
+        r = self.eq.residual(x, self.q(t))
+        if r is None:
+            raise _SegmentFailedError(self.eq.reason)
+        return r
+
+    def _linearised(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``H(y)`` and, where every mode is affine, ``∂H/∂x`` from the same integration
+        (so that each corrector iteration integrates the period once)."""
+        key = y.tobytes()
+        if key not in self._memo:
+            if len(self._memo) > 8:
+                self._memo.clear()
+            x, t = y[:-1] / self.w, float(y[-1])
+            if self.eq.affine:
+                both = self.eq.linearise(x, self.q(t))
+                if both is None:
+                    raise _SegmentFailedError(self.eq.reason)
+                self._memo[key] = (both[0], both[1] / self.w[None, :])
+            else:
+                self._memo[key] = (self._residual(x, t), None)
+        return self._memo[key]
+
+    def residual(self, y: np.ndarray) -> np.ndarray:
+        return self._linearised(y)[0]
+
+    def jacobian(self, y: np.ndarray) -> np.ndarray:
+        """``[H_x  H_t]``; ``H_t`` by a forward difference, taken once per correction (at
+        the predicted point) and fresh for every tangent."""
+        t = float(y[-1])
+        r0, Jx = self._linearised(y)
+        if Jx is None:
+            Jx_raw = self.eq.jacobian(y[:-1] / self.w, self.q(t))
+            if Jx_raw is None:
+                raise _SegmentFailedError(self.eq.reason)
+            Jx = Jx_raw / self.w[None, :]
+        if self._jt is None:
+            self._jt = (t, self._t_column(y, r0))
+        return np.column_stack([Jx, self._jt[1]])
+
+    def begin_correction(self) -> None:
+        self._jt = None
+
+    def fresh_jacobian(self, y: np.ndarray) -> np.ndarray:
+        self._jt = None
+        return self.jacobian(y)
+
+    def _t_column(self, y: np.ndarray, r0: np.ndarray) -> np.ndarray:
+        x, t = y[:-1] / self.w, float(y[-1])
+        # a switching next to a node's time can move across it with t: the other side,
+        # then smaller steps
+        for dt in (_EXACT_DT, -_EXACT_DT, 1e-2 * _EXACT_DT, -1e-2 * _EXACT_DT):
+            try:
+                r1 = self.eq.residual(x, self.q(t + dt))
+            except UserInputError:  # a value the field does not take
+                continue
+            if r1 is not None:
+                return (r1 - r0) / dt
+        raise _SegmentFailedError(self.eq.reason)
+
+    def norm(self, r: np.ndarray) -> float:
+        return max(self.eq.defect(r), float(np.max(np.abs(r[self.i_T:]))))
+
+    def point(self, y: np.ndarray) -> BranchPoint:
+        t = float(y[-1])
+        o = self.eq.orbit(y[:-1] / self.w, self.q(t))
+        if not o.found:
+            raise _FailedError(o.reason)
+        pt = _orbit_point(self.axis, t, o)
+        if self.key is None:
+            self.key = _mode_key(pt)
+        self._last = (y.tobytes(), pt)
+        return pt
+
+    def mode_key(self, pt: BranchPoint) -> str | None:
+        return _mode_key(pt)
+
+    def crossing(self, before: BranchPoint, after: BranchPoint) -> str:
+        unstable = after if before.stable else before
+        mult = np.asarray(unstable.extra["multipliers"][unstable.extra["neutral"]:])
+        if before.stable is None or after.stable is None or not mult.size:
+            return ""
+        mu = complex(mult[np.argmax(np.abs(mult))])
+        if abs(mu.imag) > 1e-9 * abs(mu):
+            return (f" (a complex pair of multipliers, |μ| = {abs(mu):.4g} on the unstable "
+                    f"side: a torus bifurcation)")
+        if mu.real < 0:
+            return f" (a real multiplier through -1, μ = {mu.real:.4g}: period doubling)"
+        return (f" (a real multiplier through +1 with no fold, μ = {mu.real:.4g}: a branch "
+                f"point, where other orbits branch off)")
+
+    def restart(self, y: np.ndarray, tau: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, BranchPoint] | None:
+        """Where the shooting equations are not smooth in the parameter (a motor at rest
+        against a face, a switching grazing a node), a step of ``h`` in ``t`` (half of it if
+        that fails) solved afresh by :func:`~eha_lti.periodic.periodic_orbit` from this
+        orbit's section state, and the continuation resumed on that orbit's equations."""
+        from .periodic import ShootingEquations, periodic_orbit
+
+        t0 = float(y[-1])
+        direction = 1.0 if tau[-1] >= 0 else -1.0
+        last = self._last[1] if self._last is not None and self._last[0] == y.tobytes() \
+            else self.point(y)
+        state = np.array(list(last.extra["state"].values()))
+        period = float(last.extra["period"])
+        for step in (self.h, 0.5 * self.h):
+            t1 = min(max(t0 + direction * step, 0.0), 1.0)
+            if t1 == t0:
+                return None
+            q1 = self.q(t1)
+            try:
+                o = periodic_orbit(q1, self.eq.config, self.eq.nl, start=state,
+                                   max_transient=min(30.0, 30.0 * period),
+                                   max_iterations=_EXACT_NEWTON_ITERATIONS)
+            except UserInputError:
+                continue
+            if not (o.found and o.residual <= 1e-9):
+                continue
+            old = self.eq, self.key, self.meshes, self.history
+            try:
+                self._use(ShootingEquations(o, q1))
+                step_ok = _correct(self, self.y_of(self.eq.unknowns, t1), None, fixed_t=True)
+                if not step_ok.ok:
+                    raise _FailedError("the new orbit does not solve its equations")
+                v = np.linalg.svd(self.fresh_jacobian(step_ok.y))[2][-1]
+                pt = self.point(step_ok.y)
+            except (*_POINT_FAILURES, np.linalg.LinAlgError):
+                self._use(old[0])
+                self.key, self.meshes, self.history = old[1], old[2], old[3]
+                continue
+            self.key = _mode_key(pt)
+            self.restarts += 1
+            self.history = []
+            return step_ok.y, (v if v[-1] * direction >= 0 else -v), pt
+        return None
+
+    def rebase(self, y: np.ndarray, tau: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+        """New nodes when a switching has come near one, or the mode sequence has changed
+        since they were placed (the new tangent oriented as the old one in the period and
+        the parameter, the unknowns the meshes share)."""
+        x, t = y[:-1] / self.w, float(y[-1])
+        q = self.q(t)
+        last = self._last if self._last is not None and self._last[0] == y.tobytes() \
+            else (b"", self.point(y))
+        pt_key = _mode_key(last[1])
+        if pt_key == self.key and not self.eq.crowded(x, q, _EXACT_CLEARANCE):
+            return None
+        old_T, old_t = float(tau[self.i_T]), float(tau[-1])
+        old = self.eq, self.key, self.meshes
+        try:
+            self._use(self.eq.remeshed(x, q))
+            self.key = pt_key
+            step = _correct(self, self.y_of(self.eq.unknowns, t), None, fixed_t=True)
+            if not step.ok:
+                raise _FailedError("the orbit's equations on new nodes do not solve")
+            v = np.linalg.svd(self.fresh_jacobian(step.y))[2][-1]
+        except (*_POINT_FAILURES, np.linalg.LinAlgError):  # keep the nodes there were
+            self._use(old[0])
+            self.key, self.meshes = old[1], old[2]
+            return None
+        dot = float(v[self.i_T] * old_T + v[-1] * old_t)
+        if abs(dot) < 1e-12:
+            dot = float(v[-1] * old_t)
+        return step.y, (v if dot >= 0 else -v)
+
+    def stall(self, y: np.ndarray) -> str | None:
+        """Where the orbits keep changing while ``t`` stalls (the last ``_STALL_POINTS``
+        points span less than ``_STALL_FRACTION`` of a step): what it looks like, or None."""
+        i_T = self.i_T
+        self.history.append((float(y[-1]), float(y[i_T] / self.w[i_T])))
+        if len(self.history) < _STALL_POINTS:
+            return None
+        t, T = np.array(self.history[-_STALL_POINTS:]).T
+        if float(np.ptp(t)) >= _STALL_FRACTION * self.h:  # (through a fold t turns back)
+            return None
+        f = self.axis.field
+        v0, v1 = self.axis.value(t[0]), self.axis.value(t[-1])
+        what = (f"the branch stalls at {f} = {v1:.7g}: over its last {_STALL_POINTS} points "
+                f"{f} moved from {v0:.7g} while the period went from {T[0]:.4g} to "
+                f"{T[-1]:.4g} s")
+        if np.all(np.diff(T) > 0) and T[-1] > 1.1 * T[0]:
+            what += (" and keeps growing: the orbit approaches one of infinite period (a "
+                     "homoclinic connection to an equilibrium)")
+        return what
 
 
 def _exact_branch(base: EHAParameters, config: str, axis: _Axis, nonlinearities: Any,
-                  h: float, max_points: int, progress: Any, result: Any) -> Branch:
-    """Exact orbits, each solved by :func:`eha_lti.periodic.periodic_orbit` from the
-    previous one's section state (extrapolated along the branch): the module docstring,
-    "Exact orbits"."""
+                  h: float, max_points: int, progress: Any, result: Any,
+                  orbit_start: Any = None) -> Branch:
+    """Pseudo-arclength continuation of the exact orbits on their multiple-shooting
+    equations: the module docstring, "Exact orbits"."""
     from .model import as_nonlinearities
-    from .periodic import periodic_orbit
+    from .periodic import ShootingEquations, periodic_orbit
 
     config = check_config(config, SIMULATED_CONFIGS)
     nl = as_nonlinearities(nonlinearities)
     names = ",".join(nl.names())
     q0 = axis.params(base, 0.0)
-
-    def solve(t: float, start: Any, period: float = math.inf) -> Any:
-        # from a start near the orbit the section states repeat within a few periods: a
-        # transient bounded by _TRANSIENT_PERIODS of them keeps a failing solve short
-        try:
-            return periodic_orbit(axis.params(base, t), config, nl, start=start,
-                                  max_transient=min(30.0, _TRANSIENT_PERIODS * period),
-                                  max_iterations=_EXACT_NEWTON_ITERATIONS)
-        except UserInputError:  # an extrapolated start outside the admissible states
-            if isinstance(start, str):
-                raise
-            return None
-
-    first = solve(0.0, "df" if nl.backlash and q0.b > 0 else "simulation")
-    tried = "the describing function's cycle"
-    if first is None or not first.found:
-        tried = "a simulation from rest"
-        first = solve(0.0, "simulation")
-    if first is None or not first.found:
-        why = "" if first is None else f" ({first.reason})"
+    if orbit_start is not None:
+        first, tried = periodic_orbit(q0, config, nl, start=orbit_start), "the given start"
+    else:
+        first, tried = None, ""
+        if nl.backlash and q0.b > 0:
+            first, tried = periodic_orbit(q0, config, nl, start="df"), \
+                "the describing function's cycle"
+        if first is None or not first.found:
+            first, tried = periodic_orbit(q0, config, nl, start="simulation"), \
+                "a simulation from rest"
+    if not first.found:
         return result(False, f"no branch at the start: no periodic orbit at "
-                             f"{axis.text(axis.start)}{why}", nl=names)
+                             f"{axis.text(axis.start)} ({first.reason})", nl=names)
     notes = (f"the orbit at {axis.text(axis.start)} from {tried}: ω = {first.omega:.6g} "
              f"rad/s, {first.impacts} impacts per period",
-             "each orbit is solved by periodic_orbit from the previous one's section state "
-             "(natural-parameter steps): attracting orbits only, no turning at folds")
-    ts, orbits = [0.0], [first]
-    points = [_orbit_point(axis, 0.0, first)]
-    events: list[BranchEvent] = []
-    if progress is not None:
-        progress(1, points[0].value)
-
-    def start_for(t_new: float) -> np.ndarray:
-        o1 = orbits[-1]
-        if len(orbits) > 1 and orbits[-2].returns == o1.returns and \
-                _mode_key(points[-2]) == _mode_key(points[-1]):
-            w = (t_new - ts[-1]) / (ts[-1] - ts[-2])
-            return np.asarray(o1.state + w * (o1.state - orbits[-2].state))
-        return np.asarray(o1.state)
-
-    def ok(o: Any) -> bool:
-        return o is not None and o.found and o.residual <= 1e-9
-
-    reason = ""
-    dt = h
-    while True:
-        if ts[-1] >= 1.0:
-            reason = f"reached the end of the range at {axis.text(axis.stop)}"
-            break
-        if len(points) >= max_points:
-            reason = (f"the maximum of {max_points} points was reached at "
-                      f"{axis.text(axis.value(ts[-1]))}")
-            break
-        t_new = ts[-1] + dt
-        if t_new > 1.0 - 1e-9:
-            t_new = 1.0
-        T_prev = orbits[-1].period
-        o = solve(t_new, start_for(t_new), T_prev)
-        if not ok(o) and len(orbits) > 1:
-            o = solve(t_new, np.asarray(orbits[-1].state), T_prev)
-        lost = False
-        if not ok(o) and dt > h / 2:  # one halving, then the motion's own orbit
-            dt /= 2
-            continue
-        if not ok(o):
-            o = solve(t_new, "df" if nl.backlash and q0.b > 0 else "simulation")
-            if not ok(o):
-                o = solve(t_new, "simulation")
-            lost = True
-        if not ok(o):
-            why = "none found" if o is None else (o.reason or f"residual {o.residual:.1e}")
-            reason = (f"no periodic orbit beyond {axis.text(axis.value(ts[-1]))}, from the "
-                      f"previous one or from a new start ({why})")
-            break
-        pt = _orbit_point(axis, t_new, o)
-        prev = points[-1]
-        if lost:
-            v0, v1 = axis.value(ts[-1]), axis.value(t_new)
-            events.append(BranchEvent(
-                kind="mode", value=0.5 * (v0 + v1), omega=0.5 * (prev.omega + pt.omega),
-                amplitude_first_harmonic=0.5 * (prev.amplitude_first_harmonic
-                                                + pt.amplitude_first_harmonic),
-                description=(f"the orbit followed is lost between {axis.field} = "
-                             f"{min(v0, v1):.6g} and {max(v0, v1):.6g} (a fold or a loss of "
-                             f"stability, which the attracting-orbit search cannot follow); "
-                             f"the motion settles on another orbit: {_mode_key(prev)} → "
-                             f"{_mode_key(pt)}, ω {prev.omega:.5g} → {pt.omega:.5g} rad/s"),
-                before=_mode_key(prev), after=_mode_key(pt)))
-        elif _mode_key(prev) != _mode_key(pt) or prev.stable != pt.stable:
-            events += _exact_events(solve, axis, ts[-1], orbits[-1], prev, t_new, o, pt)
-        ts.append(t_new)
-        orbits.append(o)
-        points.append(pt)
-        dt = h
-        if progress is not None:
-            progress(len(points), pt.value)
-    return result(True, reason, _Trace(points, events, reason), notes, nl=names)
-
-
-def _exact_events(solve: Callable[..., Any], axis: _Axis, t0: float, o0: Any,
-                  p0: BranchPoint, t1: float, o1: Any, p1: BranchPoint) -> list[BranchEvent]:
-    """A mode-sequence or stability change between two exact orbits, bracketed by
-    ``_EXACT_BISECTIONS`` halvings (each an orbit from the side it continues)."""
-    lo, hi, o_lo, p_lo, p_hi = t0, t1, o0, p0, p1
-    mode = _mode_key(p0) != _mode_key(p1)
-    for _ in range(_EXACT_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        o = solve(mid, o_lo.state, o_lo.period)
-        if o is None or not o.found or o.residual > 1e-9:
-            break
-        pt = _orbit_point(axis, mid, o)
-        same = (_mode_key(pt) == _mode_key(p_lo)) if mode else (pt.stable == p_lo.stable)
-        if same:
-            lo, o_lo, p_lo = mid, o, pt
-        else:
-            hi, p_hi = mid, pt
-    v_lo, v_hi = axis.value(lo), axis.value(hi)
-    where = (f"between {axis.field} = {min(v_lo, v_hi):.6g} and {max(v_lo, v_hi):.6g}")
-    change = (f"ω {p_lo.omega:.5g} → {p_hi.omega:.5g} rad/s, θm first harmonic "
-              f"{p_lo.amplitude_first_harmonic:.4g} → {p_hi.amplitude_first_harmonic:.4g} rad")
-    if mode:
-        kind = "mode"
-        what = (f"the mode sequence changes {where}: {_mode_key(p_lo)} → {_mode_key(p_hi)} "
-                f"({change})")
-        before, after = _mode_key(p_lo), _mode_key(p_hi)
-    else:
-        kind = "stability"
-        what = f"stability changes {where}: {_brief(p_lo)} → {_brief(p_hi)} ({change})"
-        before, after = p_lo.stability, p_hi.stability
-    mid_value = 0.5 * (v_lo + v_hi)
-    return [BranchEvent(kind=kind, value=mid_value, omega=0.5 * (p_lo.omega + p_hi.omega),
-                        amplitude_first_harmonic=0.5 * (p_lo.amplitude_first_harmonic
-                                                        + p_hi.amplitude_first_harmonic),
-                        description=what, before=before, after=after)]
+             "pseudo-arclength continuation on the multiple-shooting equations (unstable "
+             "orbits and folds followed; nodes placed again where a switching nears one)")
+    problem = _ExactProblem(base, axis, ShootingEquations(first, q0), first.period, h)
+    y0 = problem.y_of(problem.eq.unknowns, 0.0)
+    step = _correct(problem, y0, None, fixed_t=True)
+    if not step.ok:
+        return result(False, f"no branch at the start: the orbit at {axis.text(axis.start)} "
+                             f"does not solve its own shooting equations", nl=names)
+    try:
+        trace = _Tracer(problem, h, max_points, progress).run(step.y)
+    except (_FailedError, _SegmentFailedError) as exc:
+        return result(False, f"no branch at the start: {exc}", nl=names)
+    notes += (f"{problem.meshes} placement(s) of the shooting nodes; {problem.restarts} "
+              f"step(s) solved afresh by periodic_orbit where the equations are not smooth "
+              f"in the parameter",)
+    return result(True, trace.reason, trace, notes, nl=names)

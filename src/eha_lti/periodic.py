@@ -113,6 +113,7 @@ References
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Mapping
@@ -150,6 +151,7 @@ __all__ = [
     "Play",
     "PeriodicOrbit",
     "Relay",
+    "ShootingEquations",
     "loop_periodic_orbit",
     "periodic_orbit",
 ]
@@ -1035,6 +1037,7 @@ class _MultipleShooting:
         self.scale = scale
         self.sym_args, self.near_args = sym, near
         self.fragile: set[int] = set()
+        self.ends: list[np.ndarray] = []
         self.free = [np.array([i for i in range(system.n)
                                if i not in system.fixed_coords(m)], dtype=int) for m in modes]
         self.refs = [y.copy() for y in ys]
@@ -1101,6 +1104,7 @@ class _MultipleShooting:
         (:meth:`_central`).
         """
         Js, dT = [], []
+        self.ends = []  # the segments' ends (next nodes' coordinates), as a by-product
         exact = hasattr(self.system, "flow_jacobian")
         for i in range(len(xi)):
             if exact:  # one flow gives the end and its Jacobian
@@ -1111,6 +1115,7 @@ class _MultipleShooting:
                 base, flow_end, why = self.segment(i, xi[i], T)
             if base is None or flow_end is None:
                 return None, [], why
+            self.ends.append(base)
             dT.append(flow_end * self.d0[i] / self.T0)
             if exact:  # the variational route: linear modes and saltation matrices
                 j = (i + 1) % len(xi)
@@ -1191,6 +1196,51 @@ class _MultipleShooting:
             return None, why
         return best[1], ""
 
+    def layout(self) -> tuple[list[int], np.ndarray, int, int]:
+        """Sizes of the nodes' coordinates, their offsets, the index of ``T`` among the
+        unknowns and the number of unknowns (``ξ_0 ... ξ_{N-1}, T, c``)."""
+        sizes = [x.size for x in self.xi]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        i_T = int(offsets[-1])
+        return sizes, offsets, i_T, i_T + 1 + self.c.size
+
+    def pack(self) -> np.ndarray:
+        """The unknowns as one vector ``(ξ_0, ..., ξ_{N-1}, T, c)``."""
+        return np.concatenate([*self.xi, [self.T], self.c])
+
+    def unpack(self, x: np.ndarray) -> tuple[list[np.ndarray], float, np.ndarray]:
+        _, offsets, i_T, _ = self.layout()
+        xi = [np.array(x[offsets[i]:offsets[i + 1]], dtype=float) for i in range(len(self.xi))]
+        return xi, float(x[i_T]), np.array(x[i_T + 1:], dtype=float)
+
+    def stack(self, R: list[np.ndarray], xi0: np.ndarray) -> np.ndarray:
+        """The equations' values: segment ``i``'s defect on the rows of node ``i + 1``, then
+        the phase conditions."""
+        _, offsets, i_T, _ = self.layout()
+        out = np.zeros(i_T + self.phase.shape[0])
+        for i, r in enumerate(R):
+            j = (i + 1) % len(R)
+            out[offsets[j]:offsets[j] + r.size] = r
+        out[i_T:] = self.phase @ (xi0 - self.xi0_ref)
+        return out
+
+    def assemble(self, Js: list[np.ndarray], dT: list[np.ndarray]) -> np.ndarray:
+        """The equations' Jacobian from the segment Jacobians (:meth:`jacobians`)."""
+        sizes, offsets, i_T, n_unknown = self.layout()
+        n_nodes = len(sizes)
+        G = np.zeros((i_T + self.phase.shape[0], n_unknown))
+        for i in range(n_nodes):
+            j = (i + 1) % n_nodes
+            r0 = int(offsets[j])  # equation rows of segment i: the coordinates of node j
+            G[r0:r0 + sizes[j], offsets[i]:offsets[i] + sizes[i]] += Js[i]
+            G[r0:r0 + sizes[j], offsets[j]:offsets[j] + sizes[j]] -= np.eye(sizes[j])
+            G[r0:r0 + sizes[j], i_T] = dT[i]
+        for kk, w in enumerate(self.drift_dirs):
+            G[:sizes[0], i_T + 1 + kk] = -w  # the closure onto node 0 allows the drift
+        for p, row in enumerate(self.phase):
+            G[i_T + p, :sizes[0]] = row
+        return G
+
     def solve(self, opts: _Options) -> tuple[float, int, str]:
         """Newton; returns ``(residual, iterations, failure)``."""
         self.stagnated = False
@@ -1200,31 +1250,14 @@ class _MultipleShooting:
         res = max(float(np.max(np.abs(r))) for r in R)
         it = 0
         n_nodes = len(self.xi)
-        sizes = [x.size for x in self.xi]
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
-        i_T = int(offsets[-1])
-        n_c = self.c.size
-        n_unknown = i_T + 1 + n_c
+        _, offsets, i_T, _ = self.layout()
         while res > opts.tol and it < opts.max_iterations:
             it += 1
             Js, dT, why = self.jacobians(self.xi, self.T, central=False)
             if Js is None:
                 return res, it, f"a segment failed near the orbit ({why})"
-            n_eq = i_T + self.phase.shape[0]
-            G = np.zeros((n_eq, n_unknown))
-            rhs = np.zeros(n_eq)
-            for i in range(n_nodes):
-                j = (i + 1) % n_nodes
-                r0 = int(offsets[j])  # equation rows of segment i: the coordinates of node j
-                G[r0:r0 + sizes[j], offsets[i]:offsets[i] + sizes[i]] += Js[i]
-                G[r0:r0 + sizes[j], offsets[j]:offsets[j] + sizes[j]] -= np.eye(sizes[j])
-                G[r0:r0 + sizes[j], i_T] = dT[i]
-                rhs[r0:r0 + sizes[j]] = -R[i]
-            for kk, w in enumerate(self.drift_dirs):
-                G[:sizes[0], i_T + 1 + kk] = -w  # the closure onto node 0 allows the drift
-            for p, row in enumerate(self.phase):
-                G[i_T + p, :sizes[0]] = row
-                rhs[i_T + p] = -float(row @ (self.xi[0] - self.xi0_ref))
+            G = self.assemble(Js, dT)
+            rhs = -self.stack(R, self.xi[0])
             step = np.linalg.lstsq(G, rhs, rcond=None)[0]
             lam = 1.0
             while True:
@@ -1324,16 +1357,16 @@ def _shooting_nodes(system: Any, y_start: np.ndarray, mode_start: tuple[int, ...
     return ms
 
 
-def _crowded_nodes(ms: _MultipleShooting) -> bool:
-    """Whether a switching of the converged orbit has come within a quarter of the distance
-    from its node at which the node was placed."""
+def _crowded_nodes(ms: _MultipleShooting, fraction: float = 0.25) -> bool:
+    """Whether a switching of the converged orbit has come within ``fraction`` of the
+    distance from its node at which the node was placed."""
     fl = ms.system.flow(ms.state(0, ms.xi[0]), ms.modes[0], t_stop=ms.T, max_events=65536)
     if fl.ev_t.size == 0:
         return False
     node_t = np.concatenate([[0.0], np.cumsum(ms.d0[:-1]) * ms.T / ms.T0])
     events = np.concatenate([fl.ev_t - ms.T, fl.ev_t, fl.ev_t + ms.T])
     gap = np.min(np.abs(node_t[:, None] - events[None, :]), axis=1)
-    return bool(np.any(gap < 0.25 * ms.clearance))
+    return bool(np.any(gap < fraction * ms.clearance))
 
 
 def _shoot(system: Any, y0: np.ndarray, guard: int, section_name: str, opts: _Options,
@@ -1364,6 +1397,17 @@ def _shoot(system: Any, y0: np.ndarray, guard: int, section_name: str, opts: _Op
         it += more
     if why:
         return _no_orbit(system, f"Newton did not converge: {why}", notes, it)
+    return _finish(system, ms, guard, section_name, mode_pre, opts, notes, res, it)
+
+
+def _finish(system: Any, ms: _MultipleShooting, guard: int, section_name: str,
+            mode_pre: tuple[int, ...], opts: _Options, notes: list[str], res: float, it: int
+            ) -> PeriodicOrbit:
+    """The orbit from its solved multiple-shooting equations: the monodromy matrix (nodes
+    next to a very sensitive switching removed), the drift along a nearly neutral direction
+    removed, the multipliers classified, one period recorded from the section."""
+    scale = ms.scale
+    sym, near_sym = ms.sym_args, ms.near_args
     rounds, mu_near = 0, None
     while True:
         M, why = ms.monodromy()
@@ -1726,6 +1770,187 @@ def _start_state(start: Any, params: EHAParameters, has_backlash: bool) -> np.nd
                              f"m; got {y[_k.S_X]!r}")
     return y
 
+
+
+class ShootingEquations:
+    """The multiple-shooting equations of an exact orbit, as functions of their unknowns and
+    of the parameters: what continuation in a parameter needs.
+
+    Built on a found :class:`PeriodicOrbit` of :func:`periodic_orbit`: its nodes are placed
+    on that orbit as :func:`periodic_orbit` places them (module docstring, "Section,
+    transient, Newton"), with the unknowns ``x = (ξ_0, ..., ξ_{N-1}, T, c)`` (the nodes'
+    free coordinates scaled by the states' half ranges, the period [s], the drifts along
+    nearly neutral directions) and the equations ``H(x; params)``: each segment's flow ends
+    at the next node, then the phase conditions.  With exact symmetries the equations
+    outnumber the unknowns and are consistent (solve them by least squares).  The
+    parameters enter through the flows only, so a new :class:`EHAParameters` with the same
+    nodes, modes and phase conditions gives the equations of the neighbouring orbit.
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        A found orbit (``orbit.found``).
+    params : EHAParameters
+        The parameters it was found with.
+    xd : float
+        Its constant position demand [m].
+    exact_jacobian : bool
+        As :func:`periodic_orbit`.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti.periodic import ShootingEquations, periodic_orbit
+    >>> from eha_lti.simulate import Nonlinearities
+    >>> P, only = EHAParameters(), Nonlinearities.only("backlash")
+    >>> eq = ShootingEquations(periodic_orbit(P, "mil", only), P)
+    >>> x = eq.unknowns
+    >>> bool(eq.defect(eq.residual(x, P)) < 1e-9)
+    True
+    >>> q = dataclasses.replace(P, KposMIL=1.001 * P.KposMIL)  # the orbit moves with KposMIL
+    >>> bool(eq.defect(eq.residual(x, q)) > 1e-6)
+    True
+    """
+
+    def __init__(self, orbit: PeriodicOrbit, params: EHAParameters, *, xd: float = 0.0,
+                 exact_jacobian: bool = True) -> None:
+        if not isinstance(orbit, PeriodicOrbit) or not orbit.found:
+            raise UserInputError("orbit must be a found PeriodicOrbit of periodic_orbit")
+        if orbit.config not in SIMULATED_CONFIGS:
+            raise UserInputError("orbit must be an orbit of the actuator (periodic_orbit), "
+                                 "not of a Lur'e loop")
+        self.orbit0 = orbit
+        self.config = orbit.config
+        self.nl = orbit.nonlinearities
+        self.xd = check_number("xd", xd, unit="m")
+        self.step = orbit.step
+        self.guard = _SECTION_GUARD[orbit.section]
+        self.section = orbit.section
+        self.affine = bool(check_bool("exact_jacobian", exact_jacobian)
+                           and not (self.nl.chinniah or self.nl.variable_volumes))
+        self._systems: dict[EHAParameters, Any] = {}
+        system = self.system(check_params(params))
+        y, mode = system.classify(np.asarray(orbit.state, float))
+        self.ms = _shooting_nodes(system, y, mode, orbit.period, _scales(orbit.states),
+                                  system.symmetries(), system.near_symmetries())
+        self.reason = ""
+
+    def system(self, params: EHAParameters) -> Any:
+        """The actuator at ``params`` (the last few kept)."""
+        if params not in self._systems:
+            if len(self._systems) >= 4:
+                self._systems.pop(next(iter(self._systems)))
+            self._systems[params] = (_AffineActuator if self.affine else _Actuator)(
+                params, self.config, self.nl, self.xd, self.step)
+        return self._systems[params]
+
+    @property
+    def unknowns(self) -> np.ndarray:
+        """The current unknowns ``x`` (a copy)."""
+        return self.ms.pack()
+
+    @property
+    def n_nodes(self) -> int:
+        """The number of shooting nodes."""
+        return len(self.ms.modes)
+
+    @property
+    def period_index(self) -> int:
+        """The index of ``T`` in ``x``."""
+        return self.ms.layout()[2]
+
+    def _at(self, x: np.ndarray, params: EHAParameters) -> tuple[list[np.ndarray], float,
+                                                                  np.ndarray]:
+        self.ms.system = self.system(params)
+        return self.ms.unpack(np.asarray(x, float))
+
+    def residual(self, x: np.ndarray, params: EHAParameters) -> np.ndarray | None:
+        """``H(x; params)``, or None where a segment fails (the reason in ``reason``)."""
+        xi, T, c = self._at(x, params)
+        if not T > 0:
+            self.reason = "T <= 0"
+            return None
+        R, why = self.ms.residuals(xi, T, c)
+        if R is None:
+            self.reason = why
+            return None
+        return self.ms.stack(R, xi[0])
+
+    def jacobian(self, x: np.ndarray, params: EHAParameters) -> np.ndarray | None:
+        """``∂H/∂x`` (exact where every mode is affine, else forward differences), or None
+        where a segment fails."""
+        both = self.linearise(x, params)
+        return None if both is None else both[1]
+
+    def linearise(self, x: np.ndarray, params: EHAParameters
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
+        """``H`` and ``∂H/∂x`` together (one integration of the period where every mode is
+        affine), or None where a segment fails."""
+        xi, T, c = self._at(x, params)
+        if not T > 0:
+            self.reason = "T <= 0"
+            return None
+        Js, dT, why = self.ms.jacobians(xi, T, central=False)
+        if Js is None:
+            self.reason = why
+            return None
+        R = [end - xi[(i + 1) % len(xi)] for i, end in enumerate(self.ms.ends)]
+        for ck, w in zip(c, self.ms.drift_dirs, strict=True):
+            R[-1] = R[-1] - ck * w
+        return self.ms.stack(R, xi[0]), self.ms.assemble(Js, dT)
+
+    def defect(self, r: np.ndarray) -> float:
+        """The largest defect of the segments' closures in ``H`` (the residual of
+        :attr:`PeriodicOrbit.residual`) [-]."""
+        return float(np.max(np.abs(r[:self.period_index])))
+
+    def _moved_to(self, x: np.ndarray, params: EHAParameters) -> _MultipleShooting:
+        """The equations at ``x`` as a solver of their own at ``params``: the symmetries
+        of ``params`` (the line of equilibria moves with ``KposMIL``, for one), the phase
+        conditions relative to ``x`` itself."""
+        system = self.system(params)
+        ms = _MultipleShooting(system, [self.ms.state(i, xi) for i, xi in
+                                        enumerate(self._at(x, params)[0])],
+                               self.ms.modes, self.ms.d0, self.ms.T0, self.ms.scale,
+                               system.symmetries(), system.near_symmetries())
+        ms.xi, ms.T, ms.c = self.ms.unpack(np.asarray(x, float))
+        ms.xi0_ref = ms.xi[0].copy()
+        ms.clearance = self.ms.clearance.copy()
+        return ms
+
+    def orbit(self, x: np.ndarray, params: EHAParameters, tol: float = 1e-10,
+              max_iterations: int = 20) -> PeriodicOrbit:
+        """The :class:`PeriodicOrbit` at a solution ``x`` of the equations at ``params``:
+        its multipliers, its drift removed, one period recorded (as
+        :func:`periodic_orbit` finishes)."""
+        ms = self._moved_to(x, params)
+        opts = _Options(tol=tol, max_iterations=max_iterations, max_transient=0.0, chunk=0.5,
+                        rest_time=2.0, max_returns=40, detect_tol=1e-5)
+        R, why = ms.residuals(ms.xi, ms.T, ms.c)
+        if R is None:
+            return _no_orbit(ms.system, f"a segment fails at the point ({why})", [])
+        res = max(float(np.max(np.abs(r))) for r in R)
+        return _finish(ms.system, ms, self.guard, self.section, ms.modes[0], opts,
+                       ["from the multiple-shooting equations of a continuation"], res, 0)
+
+    def crowded(self, x: np.ndarray, params: EHAParameters, fraction: float = 0.25) -> bool:
+        """Whether a switching of the orbit at ``x`` has come near a node (within
+        ``fraction`` of the distance from the node it was placed at): the nodes should be
+        placed again."""
+        return _crowded_nodes(self._moved_to(x, params), fraction)
+
+    def remeshed(self, x: np.ndarray, params: EHAParameters) -> ShootingEquations:
+        """The equations of the same orbit with the nodes placed again on it (and the
+        scales taken from it): use after the orbit has changed along a branch."""
+        ms = self._moved_to(x, params)
+        y0 = ms.state(0, ms.xi[0])
+        rec = ms.system.flow(y0, ms.modes[0], t_stop=ms.T, record=True, max_events=65536)
+        new = _shooting_nodes(ms.system, y0, ms.modes[0], ms.T, _scales(rec.rec_y),
+                              ms.sym_args, ms.near_args)
+        out = copy.copy(self)
+        out.ms, out._systems = new, dict(self._systems)
+        return out
 
 
 class _AffineActuator(_Actuator):
