@@ -17,11 +17,14 @@ Rows:
   where its first cycle appears to the birth at the gain margin; against
   :func:`eha_lti.limit_cycles.smallest_gain_with_limit_cycle` (a scan and bisection of
   grid searches, to 1e-4), which gives the fold's gain alone.
-* ``exact branch, 50 points``: the exact MIL orbits with the backlash alone over the same
-  range (``points=50``), after one untimed orbit (numba's compile or cache load); every
-  point's shooting residual, and five points checked against simulations of 40 periods
-  from the orbit's section state at dt = 1e-5 and 5e-6 s (ω from
-  :func:`eha_lti.oscillation.measure_oscillation` over the last 30 periods, within 0.1 %).
+* ``exact branch, 51 points``: the exact MIL orbits with the backlash alone over the same
+  range (``points=51``: steps of t at most 1/50), after one untimed orbit (numba's compile
+  or cache load); against :func:`eha_lti.periodic.periodic_orbit` from the describing
+  function's cycle at 51 evenly spaced gains (what a user would loop, attracting orbits
+  only).  Every point's shooting residual; five stable points checked against simulations
+  of 40 periods from the orbit's section state at dt = 1e-5 and 5e-6 s (ω from
+  :func:`eha_lti.oscillation.measure_oscillation` over the last 30 periods, within 0.1 %);
+  three unstable points by one simulated period from their section state.
 * ``one-time set-up``: the closed forms (sympy) that the describing-function corrector
   evaluates, built once per process, configuration and reading.
 
@@ -116,14 +119,27 @@ def simulated_omega(pt, dt: float, periods: int = 40) -> float:
     return measure_oscillation(r, "theta_m", window=(10 * T, periods * T)).omega
 
 
+def one_period_defect(pt, n_steps: int) -> float:
+    """One simulated period from an orbit's section state: how far θm lands from its start,
+    relative to θm's half peak-to-peak (an unstable orbit returns too, to the simulation's
+    accuracy)."""
+    T = 2 * math.pi / pt.omega
+    q = dataclasses.replace(P, KposMIL=pt.value)
+    r = simulate(q, "mil", "step:0.0", duration=T, dt=T / n_steps, nonlinearities=BACKLASH,
+                 x_init={n: pt.extra["state"][n] for n in STATE_NAMES})
+    return abs(float(r.theta_m[-1]) - pt.extra["state"]["theta_m"]) / pt.amplitude_half_ptp
+
+
 def exact_rows() -> list[tuple[str, str, str, str]]:
     from eha_lti.periodic import periodic_orbit
 
     periodic_orbit(P, "mil", BACKLASH)  # compile / load the kernels: not timed
     br, t = timed(lambda: continuation(P, "mil", "KposMIL", 1e5, 3e5, "exact",
-                                       nonlinearities=BACKLASH, points=50))
+                                       nonlinearities=BACKLASH, points=51))
     res = max(pt.residual for pt in br.points)
-    picks = [br.points[i] for i in np.linspace(0, len(br.points) - 1, 5).round().astype(int)]
+    stable = [pt for pt in br.points if pt.stable]
+    unstable = [pt for pt in br.points if pt.stable is False]
+    picks = [stable[i] for i in np.linspace(0, len(stable) - 1, 5).round().astype(int)]
     checks = []
     for pt in picks:
         w1, w2 = simulated_omega(pt, 1e-5), simulated_omega(pt, 5e-6)
@@ -132,10 +148,29 @@ def exact_rows() -> list[tuple[str, str, str, str]]:
     for v, w, w1, w2 in checks:
         print(f"  exact KposMIL = {v:.6g}: ω = {w:.7g} rad/s; simulated {w1:.7g} (dt 1e-5), "
               f"{w2:.7g} (dt 5e-6): {abs(w1 / w - 1):.1e}, {abs(w2 / w - 1):.1e}")
+    # unstable orbits: a simulated period returns to the section state, closer at a finer dt
+    mild = sorted(unstable, key=lambda pt: pt.extra["largest_multiplier"])[:3]
+    for pt in mild:
+        d = [one_period_defect(pt, n) for n in (4000, 16000)]
+        print(f"  unstable KposMIL = {pt.value:.6g} (|μ| = {pt.extra['largest_multiplier']:.4g})"
+              f": one simulated period returns within {d[0]:.1e} (T/4000), {d[1]:.1e} "
+              f"(T/16000) of θm's half range")
+    for e in br.events:
+        print(f"  {e.kind}: {e.description}")
+    print(f"  {br.notes[-1]}")
+    # the obvious alternative: periodic_orbit at each of 51 gains, from the DF's cycle
+    values = np.linspace(1e5, 3e5, 51)
+    orbits, t_alt = timed(lambda: [periodic_orbit(dataclasses.replace(P, KposMIL=v), "mil",
+                                                  BACKLASH) for v in values])
+    found = sum(o.found for o in orbits)
     modes = len(br.events_of("mode"))
-    return [(f"exact branch, {len(br.points)} points, MIL, backlash only", f"{t:.3g}", "-",
-             f"largest residual {res:.1e}; {modes} mode changes; 5 points vs simulation at "
-             f"dt 5e-6: ω within {worst:.1e}; {br.reason}")]
+    folds = len(br.events_of("fold"))
+    return [(f"exact branch, {len(br.points)} points, MIL, backlash only", f"{t:.3g}",
+             f"{t_alt:.3g}",
+             f"alternative: periodic_orbit from the DF's cycle at 51 gains ({found} found, "
+             f"attracting ones only); largest residual {res:.1e}; {len(stable)} stable, "
+             f"{len(unstable)} unstable points; {folds} folds, {modes} mode events; 5 stable "
+             f"points vs simulation at dt 5e-6: ω within {worst:.1e}; {br.reason}")]
 
 
 def main() -> None:

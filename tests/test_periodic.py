@@ -21,6 +21,7 @@ from eha_lti.periodic import (
     SECTIONS,
     Play,
     Relay,
+    ShootingEquations,
     loop_periodic_orbit,
     periodic_orbit,
 )
@@ -251,6 +252,71 @@ def test_amplitudes_from_the_orbits_own_samples(backlash_orbit):
 
 
 # ------------------------------------------------------------------ the full model
+def test_shooting_equations_at_the_orbit_and_their_jacobian(backlash_orbit):
+    """The equations hold at the orbit, their Jacobian is the derivative of their residual
+    (central differences along random directions), and finishing them gives the orbit."""
+    eq = ShootingEquations(backlash_orbit, P)
+    x = eq.unknowns
+    r = eq.residual(x, P)
+    assert eq.defect(r) <= 1e-9 and r.size >= x.size  # one equation per symmetry too many
+    J = eq.jacobian(x, P)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        d = rng.standard_normal(x.size)
+        d /= np.linalg.norm(d)
+        h = 1e-7
+        fd = (eq.residual(x + h * d, P) - eq.residual(x - h * d, P)) / (2 * h)
+        assert np.linalg.norm(fd - J @ d) <= 1e-4 * np.linalg.norm(J @ d)
+    o = eq.orbit(x, P)
+    assert o.found and o.omega == pytest.approx(backlash_orbit.omega, rel=1e-10)
+    assert o.impacts == backlash_orbit.impacts
+    # other nodes, another product of segment Jacobians: the multipliers to 1e-5
+    np.testing.assert_allclose(np.sort(np.abs(o.multipliers)),
+                               np.sort(np.abs(backlash_orbit.multipliers)), atol=1e-5)
+    again = eq.remeshed(x, P)
+    assert again.defect(again.residual(again.unknowns, P)) <= 1e-9
+
+
+def test_shooting_equations_follow_the_parameter():
+    """Solved by least squares at a neighbouring gain from the orbit's unknowns, the
+    equations give the orbit that a long simulation at that gain settles on."""
+    q0 = dataclasses.replace(P, KposMIL=2.7e5)
+    q1 = dataclasses.replace(P, KposMIL=2.71e5)
+    eq = ShootingEquations(periodic_orbit(q0, "mil", BACKLASH_ONLY), q0)
+    x = eq.unknowns
+    assert eq.defect(eq.residual(x, q1)) > 1e-6  # the orbit moves with KposMIL
+    for _ in range(8):
+        r = eq.residual(x, q1)
+        if eq.defect(r) <= 1e-11:
+            break
+        x = x + np.linalg.lstsq(eq.jacobian(x, q1), -r, rcond=None)[0]
+    assert eq.defect(eq.residual(x, q1)) <= 1e-10
+    o = eq.orbit(x, q1)
+    assert o.found and o.stable
+    T = o.period
+    dt = T / round(T / 5e-6)
+    r = simulate(q1, "mil", "step:0.0", duration=40 * T, dt=dt, nonlinearities=BACKLASH_ONLY,
+                 x_init=dict(zip(STATE_NAMES, o.state, strict=True)))
+    w = measure_oscillation(r, "theta_m", window=(10 * T, 40 * T)).omega
+    assert abs(w / o.omega - 1) < 1e-3
+
+
+def test_shooting_equations_of_the_full_model(full_orbit):
+    """With the Chinniah friction and variable volumes (differences, the drift unknown)."""
+    eq = ShootingEquations(full_orbit, P, xd=1e-4)
+    x = eq.unknowns
+    assert eq.defect(eq.residual(x, P)) <= 1e-8
+    o = eq.orbit(x, P)
+    assert o.found and o.omega == pytest.approx(full_orbit.omega, rel=1e-8)
+
+
+def test_shooting_equations_bad_input(backlash_orbit):
+    with pytest.raises(UserInputError, match="found PeriodicOrbit"):
+        ShootingEquations(dataclasses.replace(backlash_orbit, found=False), P)
+    with pytest.raises(UserInputError, match="not of a Lur'e loop"):
+        ShootingEquations(dataclasses.replace(backlash_orbit, config="loop"), P)
+
+
 def test_full_model_stick_slip_orbit_against_simulate(full_orbit):
     o = full_orbit
     assert o.found

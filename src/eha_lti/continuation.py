@@ -29,8 +29,8 @@ born, how its amplitude and frequency change, where it folds or changes stabilit
 
 :func:`loop_continuation` follows a describing-function cycle of any SISO loop in its gain.
 
-The corrector (describing function, harmonic balance)
------------------------------------------------------
+The corrector
+-------------
 The branch is the curve ``H(u, t) = 0`` in the unknowns ``u`` and the scaled parameter
 ``t``: ``t = log(p/start)/log(stop/start)`` when both ends are positive and span more than
 a decade, ``t = (p - start)/(stop - start)`` otherwise, so that the range is
@@ -49,13 +49,28 @@ most 0.5 (``u`` is scaled: logarithms, coefficients relative to the first harmon
 
 Exact orbits
 ------------
-:mod:`eha_lti.periodic` exposes the orbit, not the residual and Jacobian of its shooting
-equations, so the exact method steps ``t`` by ``max_step`` and solves each orbit with
-:func:`eha_lti.periodic.periodic_orbit` from the previous orbit's section state
-(extrapolated linearly from the last two while the mode sequence holds), its transient
-bounded by 30 periods of the previous orbit: a failed step is halved once; where the orbit
-is still lost, the branch continues from the motion's own orbit at that value (a ``"mode"``
-event says so).  The search finds attracting orbits only and does not turn at folds.
+The corrector works on the multiple-shooting equations of the orbit
+(:class:`eha_lti.periodic.ShootingEquations`): ``y = (w·x, t)`` with ``x`` the nodes' free
+coordinates, the period and the drifts, weighted so that a change of the orbit's shape, of
+its period and of ``t`` weigh alike (the nodes' coordinates by ``1/√(their number)``, the
+period by the first one's).  The equations outnumber the unknowns by one per exact
+symmetry and are consistent: the corrector and the tangent solve them by least squares.
+``∂H/∂x`` comes with ``H`` from one integration of the period (the exact Jacobians of the
+affine modes; forward differences with the Chinniah friction or variable volumes),
+``∂H/∂t`` by a forward difference of ``1e-6`` in ``t``, taken once per correction and fresh
+for every tangent.  So the branch is followed through folds and along unstable orbits.
+Along it the nodes are placed again on the current orbit when a switching has come within
+a quarter of the distance from a node it was placed at, or the mode sequence has changed
+(the tangent carried over by its period and parameter components).  Steps are refused
+below ``1e-2`` (weighted), the corrector allowed 5 iterations; where the equations are not
+smooth in the parameter (a motor at rest against a face, a switching grazing a node) or the
+branch stalls (6 points within 5 % of the largest step of ``t``: an orbit approaching one
+of infinite period), the next point is solved afresh by
+:func:`eha_lti.periodic.periodic_orbit` from the orbit's section state one largest step on
+(half of it if that fails), and the continuation goes on from there; a ``"mode"`` event
+says so, and :attr:`Branch.notes` counts those steps.  A start is found by
+``periodic_orbit`` from ``orbit_start`` (default: the describing function's cycle, then a
+simulation from rest).
 
 Events
 ------
@@ -73,12 +88,15 @@ Events
     :func:`eha_lti.studies.stable_band` does), reported with the side the branch lies on.
 ``"stability"``
     The stability label changes between two points with no fold between: located by
-    bisection on the label (to ``1e-9`` of the step for the describing function, one
-    halving for exact orbits, each halving an orbit).
+    bisection on the label (to ``1e-9`` of the step for the describing function; two
+    halvings for exact orbits, each halving an orbit, the event at the middle of the
+    bracket), for exact orbits with what crosses the unit circle: a real multiplier through
+    +1 with no fold (a branch point, where other orbits branch off), through -1 (period
+    doubling) or a complex pair (a torus).
 ``"mode"``
     The number of impacts or the set of modes of an exact orbit changes between two points
-    (an impact or a stuck phase appears or disappears), bracketed by one halving of the
-    step; or the orbit followed is lost.
+    (an impact or a stuck phase appears or disappears), bracketed by two halvings of the
+    step; or the branch stalls and continues from an orbit solved afresh.
 
 The branch ends at the end of the range (a last point exactly at ``stop``), where it turns
 back past ``start``, at a birth, when the corrector stops converging, or after

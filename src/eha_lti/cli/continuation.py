@@ -23,7 +23,7 @@ from .common import (
     positive_int,
 )
 
-__all__ = ["add_commands", "parse_range"]
+__all__ = ["add_commands", "parse_orbit_start", "parse_range"]
 
 _SHOWN_ROWS = 12
 _METHOD_TEXT = {"df": "describing function", "hb": "harmonic balance",
@@ -57,6 +57,39 @@ def parse_range(spec: str) -> tuple[str, float, float]:
         raise CLIError(f"--vary {name}: START and STOP must be finite; got {text!r}")
     return name, start, stop
 
+
+def parse_orbit_start(spec: str) -> Any:
+    """``df``, ``simulation`` or ``NAME=VALUE,...`` (states of
+    :data:`eha_lti.model.STATE_NAMES`, the others 0) -> the ``orbit_start`` of
+    :func:`eha_lti.continuation.continuation`.
+
+    Examples
+    --------
+    >>> from eha_lti.cli.continuation import parse_orbit_start
+    >>> parse_orbit_start("x=1e-3")
+    {'x': 0.001}
+    >>> parse_orbit_start("df")
+    'df'
+    """
+    from ..model import STATE_NAMES
+
+    spec = spec.strip()
+    if spec in ("df", "simulation"):
+        return spec
+    out: dict[str, float] = {}
+    for part in spec.split(","):
+        name, eq, value = (t.strip() for t in part.partition("="))
+        if not eq or name not in STATE_NAMES:
+            raise CLIError(f"--orbit-start expects df, simulation or NAME=VALUE,... with "
+                           f"NAME one of {', '.join(STATE_NAMES)}; got {part.strip()!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise CLIError(f"--orbit-start {name}: the value must be a number (SI units); got "
+                           f"{value!r}") from None
+        if not math.isfinite(out[name]):
+            raise CLIError(f"--orbit-start {name}: the value must be finite; got {value!r}")
+    return out
 
 
 class _Progress:
@@ -105,6 +138,8 @@ def _cmd_continue(args: argparse.Namespace, params: EHAParameters) -> int:
     if args.method != "exact" and args.nonlinearities is not None:
         raise CLIError(f"--nonlinearities applies to --method exact; --method {args.method} "
                        "takes the nonlinearity at its --cut")
+    if args.method != "exact" and args.orbit_start is not None:
+        raise CLIError("--orbit-start applies to --method exact")
     if args.method != "hb" and args.harmonics is not None:
         raise CLIError("--harmonics applies to --method hb")
     if args.method != "df" and (args.cut or args.real_df):
@@ -128,7 +163,8 @@ def _cmd_continue(args: argparse.Namespace, params: EHAParameters) -> int:
     if args.method == "hb":
         options.update(n_harmonics=args.harmonics)
     if args.method == "exact":
-        options.update(nonlinearities=nl)
+        options.update(nonlinearities=nl, orbit_start=None if args.orbit_start is None
+                       else parse_orbit_start(args.orbit_start))
     branch = continuation(params, args.config, field, start, stop, args.method, **options)
     if args.csv and branch.found:
         branch.to_csv(args.csv)
@@ -221,6 +257,9 @@ def add_commands(sub: Any) -> None:
     pc.add_argument("--nonlinearities", metavar="LIST",
                     help="exact orbits: the nonlinearities on, e.g. backlash,chinniah "
                          "(default all)")
+    pc.add_argument("--orbit-start", metavar="SPEC",
+                    help="exact orbits: the start at START, df, simulation or NAME=VALUE,... "
+                         "of the states, SI units (default df, then simulation)")
     pc.add_argument("--which", type=int, default=0, metavar="K",
                     help="which cycle at START to follow (0 = the smallest amplitude)")
     pc.add_argument("--points", type=positive_int, metavar="N",
