@@ -2165,23 +2165,22 @@ def _exact_branch(base: EHAParameters, config: str, axis: _Axis, nonlinearities:
     nl = as_nonlinearities(nonlinearities)
     names = ",".join(nl.names())
     q0 = axis.params(base, 0.0)
-    if orbit_start is not None:
-        first, tried = periodic_orbit(q0, config, nl, start=orbit_start), "the given start"
-    else:
-        first, tried = None, ""
-        if nl.backlash and q0.b > 0:
-            first, tried = periodic_orbit(q0, config, nl, start="df"), \
-                "the describing function's cycle"
-        if first is None or not first.found:
-            first, tried = periodic_orbit(q0, config, nl, start="simulation"), \
-                "a simulation from rest"
+    starts: list[tuple[Any, str]] = (
+        [(orbit_start, "the given start")] if orbit_start is not None else
+        [("df", "the describing function's cycle")] * bool(nl.backlash and q0.b > 0)
+        + [("simulation", "a simulation from rest")])
+    for start_as, text in starts:
+        first, tried = periodic_orbit(q0, config, nl, start=start_as), text
+        if first.found:
+            break
     if not first.found:
         return result(False, f"no branch at the start: no periodic orbit at "
                              f"{axis.text(axis.start)} ({first.reason})", nl=names)
-    notes = (f"the orbit at {axis.text(axis.start)} from {tried}: ω = {first.omega:.6g} "
-             f"rad/s, {first.impacts} impacts per period",
-             "pseudo-arclength continuation on the multiple-shooting equations (unstable "
-             "orbits and folds followed; nodes placed again where a switching nears one)")
+    notes: tuple[str, ...] = (
+        f"the orbit at {axis.text(axis.start)} from {tried}: ω = {first.omega:.6g} rad/s, "
+        f"{first.impacts} impacts per period",
+        "pseudo-arclength continuation on the multiple-shooting equations (unstable orbits "
+        "and folds followed; nodes placed again where a switching nears one)")
     problem = _ExactProblem(base, axis, ShootingEquations(first, q0), first.period, h)
     y0 = problem.y_of(problem.eq.unknowns, 0.0)
     step = _correct(problem, y0, None, fixed_t=True)
