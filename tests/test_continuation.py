@@ -464,6 +464,15 @@ def test_exact_conventional_branch_folds_where_the_describing_function_does(conv
     assert defects[1] < 1e-4 and defects[1] < defects[0]
 
 
+def test_exact_without_an_orbit_at_the_start_is_an_answer():
+    br = continuation(P, "conventional", "KposConv", 7.5e4, 1e5, "exact",
+                      nonlinearities=BACKLASH_ONLY)
+    assert not br.found and br.reason.startswith("no branch at the start: no periodic orbit")
+    assert "came to rest" in br.reason
+    with pytest.raises(UserInputError, match="orbit_start applies to method='exact'"):
+        continuation(P, "conventional", "KposConv", 7.5e4, 1e5, orbit_start={"x": 1e-3})
+
+
 def test_exact_bad_input():
     with pytest.raises(UserInputError, match="config must be one of conventional, mil"):
         continuation(P, "speed", "KposMIL", 2e5, 3e5, "exact")
