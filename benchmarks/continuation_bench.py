@@ -2,7 +2,7 @@
 
 Run on demand (standalone, not part of the test suite)::
 
-    python benchmarks/continuation_bench.py            # about 10 minutes (the exact branch)
+    python benchmarks/continuation_bench.py            # about 2 minutes (the exact branch)
     python benchmarks/continuation_bench.py --no-exact # the describing-function rows only
 
 Rows:
