@@ -114,8 +114,9 @@ class _Progress:
                           f"{per_point:.3g} s each, from the first step)", "use fewer --points")
             self.long = estimate > 5.0
             if self.long and not self.quiet:
-                print(f"eha-lti: continue: about {self.expected} points, ~{estimate:.0f} s "
-                      "(from the first step)", file=sys.stderr, flush=True)
+                print(f"eha-lti: continue: at least {self.expected} points, ~{estimate:.0f} s "
+                      "or more (from the first step; folds and steep parts add points)",
+                      file=sys.stderr, flush=True)
         if self.long and not self.quiet and now - self.last > 5.0:
             self.last = now
             print(f"eha-lti: continue: {n} points, at {value:.6g} ({now - self.start:.0f} s)",
