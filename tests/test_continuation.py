@@ -464,6 +464,22 @@ def test_exact_conventional_branch_folds_where_the_describing_function_does(conv
     assert defects[1] < 1e-4 and defects[1] < defects[0]
 
 
+def test_exact_branch_of_the_full_model():
+    """Every nonlinearity on (the Chinniah friction's difference Jacobians, the chamber
+    volumes' drift unknown): the stick-slip orbit followed, labelled as sustained, and its
+    last point the orbit periodic_orbit finds afresh there."""
+    from eha_lti.periodic import periodic_orbit
+
+    br = continuation(P, "mil", "KposMIL", 2.3e5, 2.32e5, "exact", points=2)
+    assert br.found and br.reason.startswith("reached the end")
+    assert all(pt.residual <= 1e-9 for pt in br.points)
+    assert all("only through a nearly neutral drift" in pt.stability for pt in br.points)
+    assert all(pt.extra["mode_fractions"].get("contact+, load stuck", 0) > 0.1
+               for pt in br.points)
+    ref = periodic_orbit(dataclasses.replace(P, KposMIL=2.32e5), "mil")
+    assert br.points[-1].omega == pytest.approx(ref.omega, rel=1e-7)
+
+
 def test_exact_without_an_orbit_at_the_start_is_an_answer():
     br = continuation(P, "conventional", "KposConv", 7.5e4, 1e5, "exact",
                       nonlinearities=BACKLASH_ONLY)

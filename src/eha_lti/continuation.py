@@ -1882,6 +1882,8 @@ def _orbit_point(axis: _Axis, t: float, o: Any) -> BranchPoint:
     others = np.asarray(o.multipliers[o.neutral:])
     top = float(np.max(np.abs(others))) if others.size else 0.0
     verdict = "undetermined" if o.stable is None else "stable" if o.stable else "unstable"
+    if o.stable is False and o.attracting_apart_from_drift:
+        verdict += " only through a nearly neutral drift (sustained in practice)"
     modes = ", ".join(sorted(o.mode_fractions))
     label = (f"{verdict} (largest non-neutral |μ| = {top:.4g}; {o.impacts} impacts per "
              f"period; modes {modes})")
