@@ -63,7 +63,7 @@ import numpy as np
 
 from . import describing
 from ._loopmatrices import open_loop_matrices
-from ._modal import ModalLoops
+from ._modal import GRID_RTOL, ModalLoops
 from ._validation import (
     UserInputError,
     check_bool,
@@ -612,11 +612,19 @@ def df_validity(L: Any, nonlinearity: Any, amplitude: float, omega: float, *,
     filter_threshold = check_number("filter_threshold", filter_threshold, low=0, low_open=True)
     k = np.arange(3, max_order + 1, 2)
     h = frequency_response(Lss, np.concatenate([[omega], k * omega]))
-    ratios = np.abs(h[1:]) / abs(h[0])
-    i = int(np.argmax(ratios))
     n_a = complex(df(np.array([amplitude]))[0])
     gap = np.linalg.eigvals(Lss.A) if Lss.nstates else np.zeros(0, complex)
     cyc = closed_loop_eigenvalues(Lss, n_a) if Lss.nstates else np.zeros(0, complex)
+    return _validity(h, n_a, gap, cyc, omega, max_order, filter_threshold)
+
+
+def _validity(h: np.ndarray, n_a: complex, gap: np.ndarray, cyc: np.ndarray, omega: float,
+              max_order: int, filter_threshold: float) -> DFValidity:
+    """:func:`df_validity` from ``L`` at ``ω, 3ω, 5ω, ... max_order·ω`` (``h``), ``N(A)``,
+    the roots with ``N = 0`` (``gap``) and with ``N(A)`` (``cyc``)."""
+    k = np.arange(3, max_order + 1, 2)
+    ratios = np.abs(h[1:]) / abs(h[0])
+    i = int(np.argmax(ratios))
 
     def tol(roots: np.ndarray) -> float:
         return 1e-9 * max(1.0, float(np.max(np.abs(roots)))) if roots.size else 0.0
@@ -803,13 +811,32 @@ def find_limit_cycles(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any,
     method = check_choice("method", method, ("auto", "amplitude", "polylines"))
     A = check_grid("amplitudes", amplitudes)
     w = check_grid("omega", omega, unit="rad/s")
+    system = (Lss.A, Lss.B, Lss.C, Lss.D)
+    return _search(system, _poles(Lss.A), df, A, w, tol, method)
+
+
+def _poles(A: np.ndarray) -> np.ndarray:
+    """The eigenvalues of ``A`` [1/s] (none for a static loop)."""
+    return np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
+
+
+def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles: np.ndarray,
+            df: DFCallable, A: np.ndarray, w: np.ndarray, tol: float, method: str
+            ) -> list[LimitCycle]:
+    """:func:`find_limit_cycles` of the SISO loop ``system`` (``(A, B, C, D)``, its poles
+    ``poles``) on the checked grids.
+
+    The grid's ``L(jω)`` is the modal form's to :data:`eha_lti._modal.GRID_RTOL` (the
+    starts are refined); the refinement and the classification evaluate it to
+    :data:`eha_lti._modal.MODAL_RTOL`.
+    """
     N = df(A)
     alive = np.abs(N) > 0
     A, N = A[alive], N[alive]
     if A.size < 2:
         return []
-    loop = ModalLoops([(Lss.A, Lss.B, Lss.C, Lss.D)])
-    nyq = loop.response(w, np.zeros(w.size, int))
+    loop = ModalLoops([system])
+    nyq = loop.response(w, np.zeros(w.size, int), rtol=GRID_RTOL)
     how = _locus_parameter(N) if method != "polylines" else None
     if method == "amplitude" and how is None:
         raise UserInputError("method='amplitude' needs a describing function whose phase (or, "
@@ -823,21 +850,32 @@ def find_limit_cycles(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any,
                    math.log(w[j]) + u * math.log(w[j + 1] / w[j]))
                   for i, j, t, u in _segment_intersections(locus, nyq)]
     found: list[LimitCycle] = []
+    zero = np.zeros(1, int)
+
+    def response(x: np.ndarray) -> np.ndarray:
+        return loop.response(x, np.zeros(x.size, int))
+
     for la, lw in starts:
-        sol = _refine(loop, df, la, lw, tol)
+        sol = _refine_newton(loop, df, la, lw, tol, zero)
+        if sol is None:
+            sol = _refine(loop, df, la, lw, tol)
         if sol is None:
             continue
         a, om, n, res = sol
         if any(abs(a - c.amplitude) <= 1e-6 * a and abs(om - c.omega) <= 1e-6 * om
                for c in found):
             continue
-        found.append(limit_cycle_at(Lss, df, a, om))
+        found.append(_cycle_at(system, response, df, a, om, poles))
     return sorted(found, key=lambda c: c.amplitude)
 
 
 def limit_cycle_at(L: Any, nonlinearity: Any, amplitude: float, omega: float) -> LimitCycle:
     """The :class:`LimitCycle` at a solution ``(A, ω)`` of ``1 + N(A)·L(jω) = 0``: its
     residual, stability criteria, label and validity check.
+
+    The numbers of :func:`critical_root_real_parts`, :func:`limit_cycle_stable`,
+    :func:`loeb_stable` and :func:`df_validity` at the cycle, each evaluation of ``N`` and
+    ``L`` and each set of roots made once.
 
     Examples
     --------
@@ -854,20 +892,107 @@ def limit_cycle_at(L: Any, nonlinearity: Any, amplitude: float, omega: float) ->
     df = as_df(nonlinearity)
     a = check_number("amplitude", amplitude, low=0.0, low_open=True)
     om = check_number("omega", omega, low=0.0, low_open=True, unit="rad/s")
-    n = complex(df(np.array([a]))[0])
-    res = abs(1 + n * complex(frequency_response(Lss, np.array([om]))[0]))
-    _, _, others = critical_root_real_parts(Lss, df, a, om)
-    validity = df_validity(Lss, df, a, om)
-    frozen, loeb = limit_cycle_stable(Lss, df, a, om), loeb_stable(Lss, df, a, om)
+    return _cycle_at((Lss.A, Lss.B, Lss.C, Lss.D), lambda x: frequency_response(Lss, x), df,
+                     a, om, _poles(Lss.A))
+
+
+_FROZEN_EPS = 1e-4  # the frozen-N criterion's relative amplitude step (limit_cycle_stable)
+_LOEB_H = 1e-6  # Loeb's relative central-difference step (loeb_stable)
+_MAX_ORDER, _FILTER_THRESHOLD = 21, 0.2  # df_validity's defaults
+
+
+def _cycle_at(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+              response: Callable[[np.ndarray], np.ndarray], df: DFCallable, a: float,
+              om: float, gap: np.ndarray) -> LimitCycle:
+    """:func:`limit_cycle_at` of the loop ``system`` whose ``L(jω)`` is ``response`` and
+    whose poles are ``gap``: ``N`` at the five amplitudes and ``L`` at the thirteen
+    frequencies the criteria need, in one call each, and the roots at ``N(A)`` and
+    ``N(A(1 ± ε))`` in one stacked eigenvalue call (the numbers of
+    :func:`critical_root_real_parts`, :func:`loeb_stable` and :func:`df_validity`)."""
+    A_mat, B, C, D = system
+    da, dw = _LOEB_H * a, _LOEB_H * om
+    n_all = df(np.array([a, a * (1 + _FROZEN_EPS), a * (1 - _FROZEN_EPS), a + da, a - da]))
+    n, n_up, n_down, n_plus, n_minus = (complex(v) for v in n_all)
+    k = np.arange(3, _MAX_ORDER + 1, 2)
+    h_all = response(np.concatenate([[om], k * om, [om + dw, om - dw]]))
+    h = h_all[:-2]
+    l0, l_plus, l_minus = complex(h_all[0]), complex(h_all[-2]), complex(h_all[-1])
+    res = abs(1 + n * l0)
+    # the roots of 1 + N L(s) = 0 at N(A), N(A(1+ε)), N(A(1-ε)) (closed_loop_eigenvalues)
+    if A_mat.shape[0]:
+        BC, d = B @ C, complex(D[0, 0])
+        g = np.array([n, n_up, n_down])
+        roots = np.linalg.eigvals(A_mat - g[:, None, None] * BC / (1 + g * d)[:, None, None])
+    else:
+        roots = np.zeros((3, 0), complex)
+    cyc = roots[0]
+    # critical_root_real_parts: the critical root at N(A(1 ± ε)), the other roots at N(A)
+    crit = [int(np.argmin(np.abs(r - 1j * om))) for r in roots]
+    re_up, re_down = float(roots[1, crit[1]].real), float(roots[2, crit[2]].real)
+    rest = np.delete(cyc, crit[0])
+    rest = rest[np.abs(rest + 1j * om) > 1e-6 * max(om, 1.0)]  # drop the conjugate
+    others = float(rest.real.max()) if rest.size else -math.inf
+    frozen = bool(re_up < 0 < re_down)
+    # loeb_stable
+    gA = ((1 + n_plus * l0) - (1 + n_minus * l0)) / (2 * da)
+    gW = ((1 + n * l_plus) - (1 + n * l_minus)) / (2 * dw)
+    loeb = bool(gA.real * gW.imag - gW.real * gA.imag > 0)
+    validity = _validity(h, n, gap, cyc, om, _MAX_ORDER, _FILTER_THRESHOLD)
     label = _stability_label(frozen, loeb, validity)
     return LimitCycle(amplitude=a, omega=om, frequency_hz=om / (2 * math.pi), N=n,
                       residual=res, stable=label == "stable", loeb_stable=loeb,
                       other_roots_max_real=others, stability=label, validity=validity)
 
 
+_DF_STEP = 1e-7  # relative amplitude step of dN/dA in the Newton refinement
+_NEWTON_ITER = 30
+
+
+def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, tol: float,
+                   zero: np.ndarray) -> tuple[float, float, complex, float] | None:
+    """``g = 1 + N(A)·L(jω) = 0`` on ``x = (log A, log ω)`` by Newton's method: the 2 × 2
+    real system of ``∂g/∂log A = A N'(A) L`` (``N'`` by a central difference of relative
+    step 1e-7) and ``∂g/∂log ω = N ω dL/dω`` (the modal form's closed-form derivative).
+
+    Until a step is below ``1e-12`` of ``max(1, |x|)`` (quadratic convergence: the root to
+    rounding); None (for :func:`_refine`) when a step leaves the box of :func:`_refine`
+    (``e`` either side of the start), the system is singular, the iteration does not
+    settle, or ``|g| >= tol`` at the end.
+    """
+    x_a, x_w = la, lw
+    for _ in range(_NEWTON_ITER):
+        amp, om = math.exp(x_a), math.exp(x_w)
+        n3 = df(np.array([amp, amp * (1 + _DF_STEP), amp * (1 - _DF_STEP)]))
+        h, dh, _ = loop.derivatives(np.array([om]), zero)
+        n, l0 = complex(n3[0]), complex(h[0])
+        g = 1 + n * l0
+        g_a = (complex(n3[1]) - complex(n3[2])) / (2 * _DF_STEP) * l0  # dN/dlog A · L
+        g_w = n * om * complex(dh[0])  # N · dL/dlog ω
+        det = g_a.real * g_w.imag - g_w.real * g_a.imag
+        if not (math.isfinite(det) and det != 0.0):
+            return None
+        step_a = -(g.real * g_w.imag - g_w.real * g.imag) / det
+        step_w = -(g_a.real * g.imag - g.real * g_a.imag) / det
+        x_a, x_w = x_a + step_a, x_w + step_w
+        if not (abs(x_a - la) <= 1.0 and abs(x_w - lw) <= 1.0):
+            return None
+        if abs(step_a) <= 1e-12 * max(1.0, abs(x_a)) and \
+                abs(step_w) <= 1e-12 * max(1.0, abs(x_w)):
+            break
+    else:
+        return None
+    amp, om = math.exp(x_a), math.exp(x_w)
+    n = complex(df(np.array([amp]))[0])
+    res = abs(1 + n * complex(loop.response(np.array([om]), zero)[0]))
+    if not res < tol or n == 0:
+        return None
+    return amp, om, n, res
+
+
 def _refine(loop: ModalLoops, df: DFCallable, la: float, lw: float, tol: float
             ) -> tuple[float, float, complex, float] | None:
-    """``g = 1 + N(A)·L(jω) = 0`` on (log A, log ω) by scipy's bounded ``least_squares``.
+    """``g = 1 + N(A)·L(jω) = 0`` on (log A, log ω) by scipy's bounded ``least_squares``,
+    where :func:`_refine_newton` does not settle.
 
     The bounds (a factor ``e`` either side of the start, the intersection of the polylines)
     keep the solver on the crossing it starts from: where ``N`` flattens (a backlash far
@@ -1029,20 +1154,27 @@ def backlash_df_callable(b: float, complex_df: bool = True) -> DFCallable:
     return lambda A: np.asarray(f(np.asarray(A, float), b), complex)
 
 
-def _backlash_loop(params: EHAParameters, config: str) -> control.StateSpace:
+def _backlash_matrices(params: EHAParameters, config: str
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The matrices of ``open_loop(params, config, "backlash")``, bit for bit, without its
+    blocks."""
     check_params(params)
     check_config(config, CONFIGS)
     if params.b <= 0:
         raise UserInputError("the backlash half-width b must be > 0 [rad] for a "
                              f"describing-function analysis (b = {params.b!r}: the "
                              "configuration has no backlash)")
-    # the matrices of open_loop(params, config, "backlash"), bit for bit, without its blocks
-    return control.ss(*open_loop_matrices(params, config, "backlash"))
+    return open_loop_matrices(params, config, "backlash")
 
 
-def _default_grids(params: EHAParameters, L: control.StateSpace,
+def _backlash_loop(params: EHAParameters, config: str) -> control.StateSpace:
+    return control.ss(*_backlash_matrices(params, config))
+
+
+def _default_grids(params: EHAParameters, poles: np.ndarray,
                    n_amplitudes: int, n_omega: int) -> tuple[np.ndarray, np.ndarray]:
-    poles = np.abs(np.linalg.eigvals(L.A))
+    """The default grids of :func:`limit_cycles` for a loop of poles ``poles`` [1/s]."""
+    poles = np.abs(poles)
     hi = 1e2 * max(1.0, float(poles.max()))
     A = params.b * (1.0 + np.logspace(-8, 4, n_amplitudes))
     w = np.logspace(-2, math.log10(hi), n_omega)
@@ -1141,12 +1273,15 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     n_a = check_int("n_amplitudes", n_amplitudes, 2)
     n_w = check_int("n_omega", n_omega, 2)
     if cut == "backlash":
-        L = _backlash_loop(params, config)
+        system = _backlash_matrices(params, config)
         complex_df = check_bool("complex_df", complex_df)
-        A0, w0 = _default_grids(params, L, n_a, n_w)
-        cycles = find_limit_cycles(L, backlash_df_callable(params.b, complex_df),
-                                   A0 if amplitudes is None else amplitudes,
-                                   w0 if omega is None else omega, method=method)
+        poles = _poles(system[0])
+        A0, w0 = _default_grids(params, poles, n_a, n_w)
+        cycles = _search(system, poles, as_df(backlash_df_callable(params.b, complex_df)),
+                         check_grid("amplitudes", A0 if amplitudes is None else amplitudes),
+                         check_grid("omega", w0 if omega is None else omega, unit="rad/s"),
+                         1e-10, check_choice("method", method,
+                                             ("auto", "amplitude", "polylines")))
         return [dataclasses.replace(c, amplitude_over_b=c.amplitude / params.b,
                                     piston_amplitude=params.Dp / params.A * c.amplitude,
                                     theta_m_amplitude=c.amplitude, config=config,
@@ -1159,7 +1294,7 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     extra = ("theta_m",) if config == "speed" else ("theta_m", "x")
     loop = open_loop(params, config, cut, outputs=extra)  # for the equivalent amplitudes
     L = open_loop(params, config, cut)
-    _, w0 = _default_grids(params, L, n_a, n_w)
+    _, w0 = _default_grids(params, _poles(L.A), n_a, n_w)
     A0 = np.geomspace(1e-6, 10.0 if cut == "friction" else 1e4, n_a)
     cycles = find_limit_cycles(L, cut_describing_function(params, cut),
                                A0 if amplitudes is None else amplitudes,
