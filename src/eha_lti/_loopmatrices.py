@@ -41,7 +41,7 @@ from .parameters import EHAParameters, check_params
 from .transfer import loop_polynomials
 
 __all__ = ["CUT_POINTS", "Block", "blocks", "check_backlash_gain", "closed_loop_matrices",
-           "closed_loop_poles", "open_loop_matrices", "stacked"]
+           "closed_loop_poles", "cut_matrices", "open_loop_matrices", "stacked"]
 
 #: For each cut: (block whose input is renamed, the signal it consumed, the loop's output).
 CUT_POINTS = {
@@ -353,22 +353,46 @@ def open_loop_matrices(params: EHAParameters, config: str = "mil", cut: str = "b
     ((7, 7), (7, 1), (1, 7), (1, 1))
     """
     check_cut(config, cut)
+    return cut_matrices(params, config, (cut,), Gb, with_gain)[0]
+
+
+def cut_matrices(params: EHAParameters, config: str, cuts: Sequence[str], Gb: float = 1.0,
+                 with_gain: bool = False
+                 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`open_loop_matrices` of each of the loop cuts ``cuts`` of ``config`` (checked
+    by the caller: :func:`eha_lti.configs.check_cut`), the parameters and the blocks' matrices
+    checked and fetched once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti._loopmatrices import cut_matrices, open_loop_matrices
+    >>> p = EHAParameters()
+    >>> both = cut_matrices(p, "mil", ("speed", "backlash"))
+    >>> all(np.array_equal(a, b) for a, b in zip(both[1], open_loop_matrices(p, "mil")))
+    True
+    """
     Gb = check_backlash_gain(Gb)
     base = _base(check_params(params), check_config(config), Gb)
-    t = _cut_template(base, config, cut)
     A, B, C, D = base.matrices
-    n, nu, ny = A.shape[0], t.u_keep.size, t.y_keep.size
-    B2 = np.zeros((n, nu + t.D_added.shape[1]))
-    B2[:, :nu] = B[:, t.u_keep]
-    C2 = np.zeros((ny + t.D_added.shape[0], n))
-    C2[:ny] = C[t.y_keep]
-    D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
-    D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
-    D2[ny:, nu:] = t.D_added
-    A, B, C, D = _blockalgebra.close(A, B2, C2, D2, *t.structure)
-    if with_gain and cut == "backlash":
-        B, D = B * Gb, D * Gb
-    return A, B, C, D
+    n = A.shape[0]
+    out = []
+    for cut in cuts:
+        t = _cut_template(base, config, cut)
+        nu, ny = t.u_keep.size, t.y_keep.size
+        B2 = np.zeros((n, nu + t.D_added.shape[1]))
+        B2[:, :nu] = B[:, t.u_keep]
+        C2 = np.zeros((ny + t.D_added.shape[0], n))
+        C2[:ny] = C[t.y_keep]
+        D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
+        D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
+        D2[ny:, nu:] = t.D_added
+        A_cut, B_cut, C_cut, D_cut = _blockalgebra.close(A, B2, C2, D2, *t.structure)
+        if with_gain and cut == "backlash":
+            B_cut, D_cut = B_cut * Gb, D_cut * Gb
+        out.append((A_cut, B_cut, C_cut, D_cut))
+    return out
 
 
 class _CutTemplate(NamedTuple):

@@ -338,20 +338,32 @@ class ModalLoops:
             z = np.zeros(w.shape, complex)
             return z + self.d[which], z, z
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            s, q, r, p = self._terms(w, which)
+            s = 1j * w
+            q = 1.0 / (s[:, None] - self.poles[which])
+            high = w >= self.switch[which]
+            deflated = bool(high.any())
+            r = np.where(high[:, None], self.deflated[which], self.residues[which]) \
+                if deflated else self.residues[which]
             rq = r * q
             S0 = rq.sum(1)
             rqq = rq * q
             S1 = -rqq.sum(1)  # d/ds
             S2 = 2.0 * (rqq * q).sum(1)
-            m = np.where(w >= self.switch[which], self.m[which], 0)
-            # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
-            L1 = p * (S1 - m * S0 / s)
-            L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
-            value = p * S0
-            aq, ap = np.abs(q), np.abs(p)
+            aq = np.abs(q)
             arq = np.abs(r) * aq
-            terms, slopes = arq.sum(1) * ap, (arq * aq).sum(1) * ap
+            terms, slopes = arq.sum(1), (arq * aq).sum(1)
+            if deflated:
+                m = np.where(high, self.m[which], 0)
+                p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+                # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
+                L1 = p * (S1 - m * S0 / s)
+                L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
+                value = p * S0
+                ap = np.abs(p)
+                terms *= ap
+                slopes *= ap
+            else:
+                L1, L2, value = S1, S2, S0
         out = (value + self.d[which], 1j * L1, -L2)
         bad = self._unreliable(value, terms, slopes, which, MODAL_RTOL)
         if bad.any():

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._loopmatrices import check_backlash_gain, closed_loop_poles, open_loop_matrices
+from ._loopmatrices import check_backlash_gain, closed_loop_poles, cut_matrices
 from ._modal import GRID_RTOL, ModalLoops
 from ._validation import UserInputError, check_number, check_real_array, json_ready
 from .configs import check_cut, cuts_for
@@ -382,23 +382,30 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
     """Roots of ``fun`` in the brackets ``[lo, hi]`` (``f_lo``: the sign of ``f`` at
     ``lo``, the opposite one at ``hi``), all at once: Newton from ``x``, bisection where a
     step would leave the bracket, until a step or the bracket is below ``tol`` (or
-    ``f = 0``).  ``fun(x, idx) -> (f, df/dx)`` at the points ``x`` of the roots ``idx``
-    still sought."""
+    ``f = 0``), or a Newton step is below ``min(√tol, 1e-7)`` and a thousandth of the one
+    before it (quadratic convergence: the error after it is of the order of its square,
+    about 1e-14, times the ratio ``f''/f'``).  All relative to ``max(1, |x|)``.
+    ``fun(x, idx) -> (f, df/dx)`` at the points ``x`` of the roots ``idx`` still sought."""
     lo, hi, x = lo.copy(), hi.copy(), x.copy()
+    quad = np.minimum(np.sqrt(tol), 1e-7)
+    prev = np.full(x.size, np.inf)  # the last Newton step of each root (inf: none yet)
     live = np.arange(x.size)
     for _ in range(max_iter):
         xl = x[live]
         f, fp = fun(xl, live)
         same = np.sign(f) == f_lo[live]
-        lo[live] = np.where(same, xl, lo[live])
-        hi[live] = np.where(same, hi[live], xl)
+        lo_l = lo[live] = np.where(same, xl, lo[live])
+        hi_l = hi[live] = np.where(same, hi[live], xl)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(f == 0, 0.0, f / fp)
-        scale = tol[live] * np.maximum(1.0, np.abs(xl))
-        done = (np.abs(step) <= scale) | (hi[live] - lo[live] <= scale)
-        xn = np.clip(xl - step, lo[live], hi[live])
-        bad = ~done & (~np.isfinite(xn) | (xn == lo[live]) | (xn == hi[live]))
-        x[live] = np.where(bad, 0.5 * (lo[live] + hi[live]), xn)
+        size = np.maximum(1.0, np.abs(xl))
+        a_step = np.abs(step)
+        done = (a_step <= tol[live] * size) | (hi_l - lo_l <= tol[live] * size) | (
+            (a_step <= quad[live] * size) & (a_step <= 1e-3 * prev[live]))
+        xn = np.clip(xl - step, lo_l, hi_l)
+        bad = ~done & (~np.isfinite(xn) | (xn == lo_l) | (xn == hi_l))
+        x[live] = np.where(bad, 0.5 * (lo_l + hi_l), xn)
+        prev[live] = np.where(bad, np.inf, a_step)
         live = live[~done]
         if not live.size:
             break
@@ -670,5 +677,5 @@ def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
             "is the gap: the motor turns freely and the loops through the backlash are zero, "
             "without margins; closed_loop_poles takes any Gb >= 0)")
     v = verdict(closed_loop_poles(params, config, Gb))
-    systems = [open_loop_matrices(params, config, cut, Gb, with_gain=True) for cut in chosen]
+    systems = cut_matrices(params, config, chosen, Gb, with_gain=True)
     return tuple(_margins_from(systems, [v] * len(chosen), config, list(chosen), Gb))
