@@ -855,17 +855,25 @@ def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles
     def response(x: np.ndarray) -> np.ndarray:
         return loop.response(x, np.zeros(x.size, int))
 
+    def known(a: float, om: float) -> bool:
+        return any(abs(a - c.amplitude) <= 1e-6 * a and abs(om - c.omega) <= 1e-6 * om
+                   for c in found)
+
     for la, lw in starts:
-        sol = _refine_newton(loop, df, la, lw, tol, zero)
-        if sol is None:
+        cycle = None
+        x = _refine_newton(loop, df, la, lw, zero)
+        if x is not None:
+            if known(*x):
+                continue
+            cycle = _cycle_at(system, response, df, x[0], x[1], poles)
+            if not (cycle.residual < tol and cycle.N != 0):
+                cycle = None
+        if cycle is None:
             sol = _refine(loop, df, la, lw, tol)
-        if sol is None:
-            continue
-        a, om, n, res = sol
-        if any(abs(a - c.amplitude) <= 1e-6 * a and abs(om - c.omega) <= 1e-6 * om
-               for c in found):
-            continue
-        found.append(_cycle_at(system, response, df, a, om, poles))
+            if sol is None or known(sol[0], sol[1]):
+                continue
+            cycle = _cycle_at(system, response, df, sol[0], sol[1], poles)
+        found.append(cycle)
     return sorted(found, key=lambda c: c.amplitude)
 
 
@@ -948,18 +956,21 @@ _DF_STEP = 1e-7  # relative amplitude step of dN/dA in the Newton refinement
 _NEWTON_ITER = 30
 
 
-def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, tol: float,
-                   zero: np.ndarray) -> tuple[float, float, complex, float] | None:
-    """``g = 1 + N(A)·L(jω) = 0`` on ``x = (log A, log ω)`` by Newton's method: the 2 × 2
-    real system of ``∂g/∂log A = A N'(A) L`` (``N'`` by a central difference of relative
-    step 1e-7) and ``∂g/∂log ω = N ω dL/dω`` (the modal form's closed-form derivative).
+def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, zero: np.ndarray
+                   ) -> tuple[float, float] | None:
+    """``(A, ω)`` of ``g = 1 + N(A)·L(jω) = 0`` on ``x = (log A, log ω)`` by Newton's method:
+    the 2 × 2 real system of ``∂g/∂log A = A N'(A) L`` (``N'`` by a central difference of
+    relative step 1e-7) and ``∂g/∂log ω = N ω dL/dω`` (the modal form's closed-form
+    derivative), from the start ``(la, lw)``.
 
-    Until a step is below ``1e-12`` of ``max(1, |x|)`` (quadratic convergence: the root to
-    rounding); None (for :func:`_refine`) when a step leaves the box of :func:`_refine`
-    (``e`` either side of the start), the system is singular, the iteration does not
-    settle, or ``|g| >= tol`` at the end.
+    Until a step is below ``1e-12`` of ``max(1, |x|)``, or below ``1e-8`` of it and a
+    thousandth of the step before (quadratic convergence: the error after it is of the order
+    of its square); None (for :func:`_refine`) when a step leaves the box of :func:`_refine`
+    (``e`` either side of the start), the system is singular or the iteration does not
+    settle.  The caller checks ``|g| < tol`` at the answer.
     """
     x_a, x_w = la, lw
+    prev = math.inf
     for _ in range(_NEWTON_ITER):
         amp, om = math.exp(x_a), math.exp(x_w)
         n3 = df(np.array([amp, amp * (1 + _DF_STEP), amp * (1 - _DF_STEP)]))
@@ -976,17 +987,11 @@ def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, tol: 
         x_a, x_w = x_a + step_a, x_w + step_w
         if not (abs(x_a - la) <= 1.0 and abs(x_w - lw) <= 1.0):
             return None
-        if abs(step_a) <= 1e-12 * max(1.0, abs(x_a)) and \
-                abs(step_w) <= 1e-12 * max(1.0, abs(x_w)):
-            break
-    else:
-        return None
-    amp, om = math.exp(x_a), math.exp(x_w)
-    n = complex(df(np.array([amp]))[0])
-    res = abs(1 + n * complex(loop.response(np.array([om]), zero)[0]))
-    if not res < tol or n == 0:
-        return None
-    return amp, om, n, res
+        size = max(abs(step_a) / max(1.0, abs(x_a)), abs(step_w) / max(1.0, abs(x_w)))
+        if size <= 1e-12 or (size <= 1e-8 and size <= 1e-3 * prev):
+            return math.exp(x_a), math.exp(x_w)
+        prev = size
+    return None
 
 
 def _refine(loop: ModalLoops, df: DFCallable, la: float, lw: float, tol: float
