@@ -30,6 +30,13 @@ Against 40-digit evaluations on every loop cut of the package the result is as a
 the stacked LU solve of :func:`eha_lti.stability.frequency_response` (both within 1e-8,
 where the low-frequency pole-zero pairs of the MIL loops make ``L`` itself ill-conditioned;
 mostly 1e-11 or better).
+
+The reductions of the last loops reduced together can be kept (:meth:`ModalLoops.remember`)
+and found again by their matrices (:meth:`ModalLoops.of`): a study point reduces its cuts
+for the margins and searches the limit cycles on its backlash cut.  A loop found so carries
+the arrays of a reduction of that loop alone, bit for bit (the reduction works matrix by
+matrix on the stacked arrays; the tests hold it), so no result depends on what was computed
+before.
 """
 
 from __future__ import annotations
@@ -51,6 +58,15 @@ MODAL_RTOL = 1e-10
 GRID_RTOL = 1e-6
 _EPS = float(np.finfo(float).eps)
 _GATHER = 1024  # up to this many frequencies, all the loops in one pass of (N, n) arrays
+_REMEMBERED: dict[tuple, tuple[ModalLoops, int]] = {}  # ModalLoops.remember: (loops, k)
+_MAX_REMEMBERED = 16
+
+System = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _system_key(system: System) -> tuple:
+    """A loop's matrices as a dictionary key: their shapes, types and bytes."""
+    return tuple((m.shape, m.dtype.str, m.tobytes()) for m in map(np.asarray, system))
 
 
 def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
@@ -181,6 +197,48 @@ class ModalLoops:
         for k in self._lu:
             self.condition[k] = math.inf
             self.poles[k] = self._lu[k].poles
+
+    def remember(self) -> None:
+        """Keep these loops for :meth:`of` (the last 16 loops remembered)."""
+        for k, system in enumerate(self._systems):
+            key = _system_key(system)
+            _REMEMBERED.pop(key, None)
+            _REMEMBERED[key] = (self, k)
+        while len(_REMEMBERED) > _MAX_REMEMBERED:
+            del _REMEMBERED[next(iter(_REMEMBERED))]
+
+    @classmethod
+    def of(cls, system: System) -> ModalLoops:
+        """``ModalLoops([system])``: a remembered loop of these matrices (:meth:`remember`,
+        :meth:`loop`) or a new reduction, the same arrays either way.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti._modal import ModalLoops
+        >>> A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+        >>> B, C, D = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
+        >>> both = ModalLoops([(A, B, C, D), (A, B, 2 * C, D)])
+        >>> both.remember()
+        >>> again = ModalLoops.of((A, B, 2 * C, D))
+        >>> bool(np.array_equal(again.residues, ModalLoops([(A, B, 2 * C, D)]).residues))
+        True
+        """
+        hit = _REMEMBERED.get(_system_key(system))
+        return cls([system]) if hit is None else hit[0].loop(hit[1])
+
+    def loop(self, k: int) -> ModalLoops:
+        """Loop ``k`` alone: ``ModalLoops([systems[k]])`` from these arrays (not reduced
+        again)."""
+        out = ModalLoops.__new__(ModalLoops)
+        out.K, out.n, out._systems = 1, self.n, [self._systems[k]]
+        out.d, out.poles, out.residues = self.d[k:k + 1], self.poles[k:k + 1], \
+            self.residues[k:k + 1]
+        out.deflated, out.m, out.switch = self.deflated[k:k + 1], self.m[k:k + 1], \
+            self.switch[k:k + 1]
+        out.condition, out.norm = self.condition[k:k + 1], self.norm[k:k + 1]
+        out._lu = {0: self._lu[k]} if k in self._lu else {}
+        return out
 
     def _switch_frequencies(self) -> np.ndarray:
         """Per loop, the frequency where the two rounding bounds meet far above the poles,

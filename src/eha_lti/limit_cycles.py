@@ -835,7 +835,7 @@ def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles
     A, N = A[alive], N[alive]
     if A.size < 2:
         return []
-    loop = ModalLoops([system])
+    loop = ModalLoops.of(system)  # the reduction of the margins, where they were computed
     nyq = loop.response(w, np.zeros(w.size, int), rtol=GRID_RTOL)
     how = _locus_parameter(N) if method != "polylines" else None
     if method == "amplitude" and how is None:

@@ -542,6 +542,7 @@ def _margins_from(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
         by_order.setdefault(sys[0].shape[0], []).append(i)
     for members in by_order.values():
         loops = ModalLoops([systems[i] for i in members])
+        loops.remember()  # a study point's limit-cycle search reuses its backlash cut's
         for k, (i, c) in enumerate(zip(members, _crossings_of(loops), strict=True)):
             out[i] = _margins_record(c, loops.poles[k], verdicts[i], config, cuts[i], Gb)
     return [m for m in out if m is not None]
