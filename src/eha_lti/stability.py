@@ -378,30 +378,39 @@ def _grid(poles: np.ndarray) -> np.ndarray:
 
 
 def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.ndarray,
-            tol: np.ndarray, max_iter: int = 60) -> np.ndarray:
+            tol: np.ndarray, flat: np.ndarray, max_iter: int = 60) -> np.ndarray:
     """Roots of ``fun`` in the brackets ``[lo, hi]`` (``f_lo``: the sign of ``f`` at
-    ``lo``, the opposite one at ``hi``), all at once: Newton from ``x``, bisection where a
-    step would leave the bracket, until a step or the bracket is below ``tol`` (or
-    ``f = 0``), or a Newton step is below ``min(√tol, 1e-7)`` and a thousandth of the one
-    before it (quadratic convergence: the error after it is of the order of its square,
-    about 1e-14, times the ratio ``f''/f'``).  All relative to ``max(1, |x|)``.
-    ``fun(x, idx) -> (f, df/dx)`` at the points ``x`` of the roots ``idx`` still sought."""
+    ``lo``, the opposite one at ``hi``), all at once: Halley's step where ``f''`` is given,
+    else Newton's, from ``x``, bisection where a step would leave the bracket.
+
+    Until a step or the bracket is below ``tol`` (or ``f = 0``), or a step is below
+    ``1e-10``, or below ``min(√tol, 1e-7)`` when it is Halley's (cubic convergence: the
+    error after it is of the order of its cube), when a thousandth of the step before it
+    (quadratic convergence: of the order of its square times ``f''/(2f')``), or for the
+    roots ``flat`` (the extremum of a function whose value is what is sought: its error
+    is of the order of the square of that).  All relative to ``max(1, |x|)``.
+    ``fun(x, idx) -> (f, df/dx, d²f/dx²)`` at the points ``x`` of the roots ``idx`` still
+    sought (``d²f/dx²`` NaN where Newton's step is taken)."""
     lo, hi, x = lo.copy(), hi.copy(), x.copy()
     quad = np.minimum(np.sqrt(tol), 1e-7)
-    prev = np.full(x.size, np.inf)  # the last Newton step of each root (inf: none yet)
+    first = np.minimum(tol, 1e-10)
+    prev = np.full(x.size, np.inf)  # the last step of each root (inf: none yet)
     live = np.arange(x.size)
     for _ in range(max_iter):
         xl = x[live]
-        f, fp = fun(xl, live)
+        f, fp, fpp = fun(xl, live)
         same = np.sign(f) == f_lo[live]
         lo_l = lo[live] = np.where(same, xl, lo[live])
         hi_l = hi[live] = np.where(same, hi[live], xl)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(f == 0, 0.0, f / fp)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            newton = f / fp
+            halley = newton / (1.0 - 0.5 * newton * fpp / fp)
+            cubic = np.isfinite(halley)
+            step = np.where(f == 0, 0.0, np.where(cubic, halley, newton))
         size = np.maximum(1.0, np.abs(xl))
         a_step = np.abs(step)
-        done = (a_step <= tol[live] * size) | (hi_l - lo_l <= tol[live] * size) | (
-            (a_step <= quad[live] * size) & (a_step <= 1e-3 * prev[live]))
+        done = (a_step <= first[live] * size) | (hi_l - lo_l <= tol[live] * size) | (
+            (a_step <= quad[live] * size) & (cubic | flat[live] | (a_step <= 1e-3 * prev[live])))
         xn = np.clip(xl - step, lo_l, hi_l)
         bad = ~done & (~np.isfinite(xn) | (xn == lo_l) | (xn == hi_l))
         x[live] = np.where(bad, 0.5 * (lo_l + hi_l), xn)
@@ -410,6 +419,36 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
         if not live.size:
             break
     return x
+
+
+def _crossing_starts(h: np.ndarray, lw: np.ndarray, which: np.ndarray, idx: np.ndarray,
+                     gain: np.ndarray, f_grid: np.ndarray, f_next: np.ndarray) -> np.ndarray:
+    """Newton's starts of the crossings between the grid points ``idx`` and ``idx + 1``
+    (``log ω``): ``f`` (``log|L|`` where ``gain``, else ``Im L/|L|``) inverted by the cubic
+    through the grid points ``idx - 1 ... idx + 2`` where ``f`` is monotonic on them (the
+    start within about ``Δ⁴`` of the crossing, ``Δ`` the grid step), else by the line
+    through ``f_grid`` and ``f_next`` (at ``idx`` and ``idx + 1``)."""
+    linear = lw[idx] + f_grid / (f_grid - f_next) * (lw[idx + 1] - lw[idx])
+    if not idx.size:
+        return linear
+    i4 = np.clip(idx[:, None] + np.arange(-1, 3), 0, lw.size - 1)
+    h4 = h[i4]
+    a4 = np.abs(h4)
+    f4 = np.where(gain[:, None], np.log(a4), h4.imag / a4)
+    x4 = lw[i4]
+    d = np.diff(f4, axis=1)
+    ok = (((d > 0).all(1) | (d < 0).all(1)) & (i4[:, 0] == idx - 1) & (i4[:, 3] == idx + 2)
+          & (which[i4[:, 0]] == which[idx]) & (which[i4[:, 3]] == which[idx]))
+    # Lagrange's form of the inverse cubic at f = 0: Σ_k x_k Π_{m≠k} f_m/(f_m - f_k)
+    cubic = np.zeros(idx.size)
+    for k in range(4):
+        term = x4[:, k].copy()
+        for m in range(4):
+            if m != k:
+                term *= f4[:, m] / (f4[:, m] - f4[:, k])
+        cubic += term
+    ok &= (cubic >= lw[idx]) & (cubic <= lw[idx + 1])
+    return np.where(ok, cubic, linear)
 
 
 _GAIN, _PHASE, _SM = 0, 1, 2
@@ -481,12 +520,13 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     lo = np.concatenate([lw[idx], fine[rows, ja]])
     hi = np.concatenate([lw[idx + 1], fine[rows, jb]])
     with np.errstate(divide="ignore", invalid="ignore"):
-        x0 = np.concatenate([lw[idx] + f_grid / (f_grid - f_next) * (lw[idx + 1] - lw[idx]),
+        x0 = np.concatenate([_crossing_starts(h, lw, which, idx, kind[:idx.size] == _GAIN,
+                                              f_grid, f_next),
                              np.clip(x_sm, lo[idx.size:], hi[idx.size:])])
     f_lo = np.concatenate([np.sign(f_grid), np.full(K, -1.0)])
     tol = np.where(kind == _SM, 1e-10, 1e-14)
 
-    def fun(x: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def fun(x: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         kd = kind[live]
         om = np.exp(x)
         L, dL, d2L = loops.derivatives(om, owner[live])
@@ -497,14 +537,18 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         Lxx = Lx + om * om * d2L
         g1 = 2 * (z.conjugate() * Lx).real  # d|1 + L|²/d log ω
         g1 = np.where(np.abs(g1) <= 1e-14 * (z.real ** 2 + z.imag ** 2), 0.0, g1)  # flat
-        f = np.where(kd == _GAIN, np.log(absL), np.where(kd == _PHASE, L.imag / absL, g1))
-        fp = np.where(kd == _GAIN, u.real, np.where(
-            kd == _PHASE, (L.real / absL) * u.imag,
-            2 * (np.abs(Lx) ** 2 + (z.conjugate() * Lxx).real)))
-        return f, fp
+        du = Lxx / L - u * u  # d²log L/d(log ω)²
+        sin, cos = L.imag / absL, L.real / absL
+        gain = kd == _GAIN
+        f = np.where(gain, np.log(absL), np.where(kd == _PHASE, sin, g1))
+        fp = np.where(gain, u.real, np.where(
+            kd == _PHASE, cos * u.imag, 2 * (np.abs(Lx) ** 2 + (z.conjugate() * Lxx).real)))
+        fpp = np.where(gain, du.real, np.where(  # d² log|L|, d² sin(∠L); none for the margin
+            kd == _PHASE, cos * du.imag - sin * u.imag * u.imag, np.nan))
+        return f, fp, fpp
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.exp(_newton(fun, lo, hi, x0, f_lo, tol))
+        roots = np.exp(_newton(fun, lo, hi, x0, f_lo, tol, kind == _SM))
     values = loops.response(roots, owner)
     out = []
     for k in range(K):
