@@ -619,46 +619,52 @@ def df_validity(L: Any, nonlinearity: Any, amplitude: float, omega: float, *,
 
 
 def _validity(h: np.ndarray, n_a: complex, gap: np.ndarray, cyc: np.ndarray, omega: float,
-              max_order: int, filter_threshold: float) -> DFValidity:
+              max_order: int, filter_threshold: float, critical: int | None = None
+              ) -> DFValidity:
     """:func:`df_validity` from ``L`` at ``ω, 3ω, 5ω, ... max_order·ω`` (``h``), ``N(A)``,
-    the roots with ``N = 0`` (``gap``) and with ``N(A)`` (``cyc``)."""
+    the roots with ``N = 0`` (``gap``) and with ``N(A)`` (``cyc``; ``critical``: the index
+    of the one nearest ``jω``, if known)."""
     k = np.arange(3, max_order + 1, 2)
     ratios = np.abs(h[1:]) / abs(h[0])
     i = int(np.argmax(ratios))
-
-    def tol(roots: np.ndarray) -> float:
-        return 1e-9 * max(1.0, float(np.max(np.abs(roots)))) if roots.size else 0.0
-
-    def at_origin(roots: np.ndarray) -> np.ndarray:
-        return np.abs(roots) <= tol(roots)
-
-    n_struct = min(int(np.sum(at_origin(gap))), int(np.sum(at_origin(cyc))))
+    a_gap, a_cyc = np.abs(gap), np.abs(cyc)
+    tol_gap = 1e-9 * max(1.0, float(a_gap.max())) if gap.size else 0.0
+    tol_cyc = 1e-9 * max(1.0, float(a_cyc.max())) if cyc.size else 0.0
+    n_struct = min(int(np.count_nonzero(a_gap <= tol_gap)),
+                   int(np.count_nonzero(a_cyc <= tol_cyc)))
     # the critical root (and its mirror when the loop is real), then the structural ones
-    rest = np.delete(cyc, int(np.argmin(np.abs(cyc - 1j * omega)))) if cyc.size else cyc
+    if cyc.size:
+        rest = np.delete(cyc, int(np.argmin(np.abs(cyc - 1j * omega)))
+                         if critical is None else critical)
+    else:
+        rest = cyc
     if abs(n_a.imag) <= 1e-12 * abs(n_a) and rest.size:
         j = int(np.argmin(np.abs(rest + 1j * omega)))
         if abs(rest[j] + 1j * omega) <= 1e-6 * max(omega, 1.0):
             rest = np.delete(rest, j)
-    neutral = rest[np.argsort(np.abs(rest))[:n_struct]] if n_struct else rest[:0]
-    live = rest[np.argsort(np.abs(rest))[n_struct:]] if n_struct else rest
-    gap_live = gap[np.argsort(np.abs(gap))[n_struct:]] if n_struct else gap
-    gap_max = float(np.max(gap_live.real)) if gap_live.size else -math.inf
-    others_max = float(np.max(rest.real)) if rest.size else -math.inf
-    live_max = float(np.max(live.real)) if live.size else -math.inf
+    if n_struct:
+        order = np.argsort(np.abs(rest))
+        neutral, live = rest[order[:n_struct]], rest[order[n_struct:]]
+        gap_live = gap[np.argsort(a_gap)[n_struct:]]
+    else:
+        neutral, live, gap_live = rest[:0], rest, gap
+    gap_max = float(gap_live.real.max()) if gap_live.size else -math.inf
+    others_max = float(rest.real.max()) if rest.size else -math.inf
+    live_max = float(live.real.max()) if live.size else -math.inf
     reasons = []
     if ratios[i] > filter_threshold:
         reasons.append(f"the loop filters harmonics poorly: |L({k[i]}jω)|/|L(jω)| = "
                        f"{ratios[i]:.3g} (threshold {filter_threshold:g}, odd orders 3 to "
                        f"{max_order})")
-    if gap_max > tol(gap):
+    if gap_max > tol_gap:
         reasons.append(f"the gap mode is unstable: {_roots_text(gap_live)}")
     if n_struct:
         reasons.append("a neutral root at s = 0 (structural: a root for every N): the cycle "
                        "may drift along a family")
-    if live_max > tol(cyc):
+    if live_max > tol_cyc:
         reasons.append(f"another closed-loop root is in the right half-plane "
                        f"({_roots_text(live)}): the loop diverges away from the cycle")
-    elif live_max >= -tol(cyc):
+    elif live_max >= -tol_cyc:
         reasons.append(f"another closed-loop root is on the imaginary axis (Re = "
                        f"{live_max:.3g} 1/s)")
     return DFValidity(
@@ -670,11 +676,13 @@ def _validity(h: np.ndarray, n_a: complex, gap: np.ndarray, cyc: np.ndarray, ome
 
 def _stability_label(frozen: bool, loeb: bool, validity: DFValidity) -> str:
     """``stable`` / ``unstable`` / ``undetermined: <why>`` from the criteria and the roots."""
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(validity.cycle_roots)))) \
-        if validity.cycle_roots.size else 0.0
-    live = np.setdiff1d(validity.other_roots, validity.neutral_roots)
-    live_max = float(np.max(live.real)) if live.size else -math.inf
+    roots = validity.cycle_roots
+    tol = 1e-9 * max(1.0, float(np.abs(roots).max())) if roots.size else 0.0
+    neutral = set(validity.neutral_roots.tolist())
+    live_max = max((z.real for z in validity.other_roots.tolist() if z not in neutral),
+                   default=-math.inf)  # the other roots but the neutral ones
     if live_max > tol:
+        live = np.setdiff1d(validity.other_roots, validity.neutral_roots)
         return f"unstable: another closed-loop root in the right half-plane ({_roots_text(live)})"
     if frozen != loeb:
         return "undetermined: the frozen-N and Loeb criteria disagree"
@@ -945,7 +953,7 @@ def _cycle_at(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     gA = ((1 + n_plus * l0) - (1 + n_minus * l0)) / (2 * da)
     gW = ((1 + n * l_plus) - (1 + n * l_minus)) / (2 * dw)
     loeb = bool(gA.real * gW.imag - gW.real * gA.imag > 0)
-    validity = _validity(h, n, gap, cyc, om, _MAX_ORDER, _FILTER_THRESHOLD)
+    validity = _validity(h, n, gap, cyc, om, _MAX_ORDER, _FILTER_THRESHOLD, crit[0])
     label = _stability_label(frozen, loeb, validity)
     return LimitCycle(amplitude=a, omega=om, frequency_hz=om / (2 * math.pi), N=n,
                       residual=res, stable=label == "stable", loeb_stable=loeb,
