@@ -85,6 +85,7 @@ def test_results_do_not_depend_on_the_caches():
     first = _loopmatrices.open_loop_matrices(P, "mil", "inner")
     _loopmatrices.open_loop_matrices(dataclasses.replace(P, Kinner=0.3), "mil", "inner")
     _loopmatrices._base.cache_clear()
+    _loopmatrices._cut_cached.cache_clear()
     _loopmatrices._STRUCTURES.clear()
     again = _loopmatrices.open_loop_matrices(P, "mil", "inner")
     assert all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))

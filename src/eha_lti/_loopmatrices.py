@@ -15,7 +15,8 @@ connection map and every closed matrix bit for bit equal to those of the python-
 route, which :mod:`eha_lti.loops` keeps for the systems it returns.
 
 The block matrices of a parameter set and its closed-loop poles are cached (the last 32
-sets): a study point asks for them at its verdict and at every cut.  The arrays returned are
+sets), and so are its cuts' matrices (the last 128): a study point asks for them at its
+verdict, at every cut and at the limit-cycle search.  The arrays returned are
 new ones (the cached ones are read-only).
 
 References
@@ -374,24 +375,36 @@ def cut_matrices(params: EHAParameters, config: str, cuts: Sequence[str], Gb: fl
     True
     """
     Gb = check_backlash_gain(Gb)
-    base = _base(check_params(params), check_config(config), Gb)
-    A, B, C, D = base.matrices
-    n = A.shape[0]
+    check_params(params)
+    check_config(config)
     out = []
     for cut in cuts:
-        t = _cut_template(base, config, cut)
-        nu, ny = t.u_keep.size, t.y_keep.size
-        B2 = np.zeros((n, nu + t.D_added.shape[1]))
-        B2[:, :nu] = B[:, t.u_keep]
-        C2 = np.zeros((ny + t.D_added.shape[0], n))
-        C2[:ny] = C[t.y_keep]
-        D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
-        D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
-        D2[ny:, nu:] = t.D_added
-        A_cut, B_cut, C_cut, D_cut = _blockalgebra.close(A, B2, C2, D2, *t.structure)
+        A_cut, B_cut, C_cut, D_cut = (m.copy() for m in _cut_cached(params, config, cut, Gb))
         if with_gain and cut == "backlash":
             B_cut, D_cut = B_cut * Gb, D_cut * Gb
         out.append((A_cut, B_cut, C_cut, D_cut))
+    return out
+
+
+@functools.lru_cache(maxsize=128)
+def _cut_cached(params: EHAParameters, config: str, cut: str, Gb: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    # Cached: a study point asks for its backlash cut for the margins and the limit cycles.
+    base = _base(params, config, Gb)
+    A, B, C, D = base.matrices
+    n = A.shape[0]
+    t = _cut_template(base, config, cut)
+    nu, ny = t.u_keep.size, t.y_keep.size
+    B2 = np.zeros((n, nu + t.D_added.shape[1]))
+    B2[:, :nu] = B[:, t.u_keep]
+    C2 = np.zeros((ny + t.D_added.shape[0], n))
+    C2[:ny] = C[t.y_keep]
+    D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
+    D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
+    D2[ny:, nu:] = t.D_added
+    out = _blockalgebra.close(A, B2, C2, D2, *t.structure)
+    for m in out:
+        m.setflags(write=False)
     return out
 
 
