@@ -421,36 +421,6 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
     return x
 
 
-def _crossing_starts(h: np.ndarray, lw: np.ndarray, which: np.ndarray, idx: np.ndarray,
-                     gain: np.ndarray, f_grid: np.ndarray, f_next: np.ndarray) -> np.ndarray:
-    """Newton's starts of the crossings between the grid points ``idx`` and ``idx + 1``
-    (``log ω``): ``f`` (``log|L|`` where ``gain``, else ``Im L/|L|``) inverted by the cubic
-    through the grid points ``idx - 1 ... idx + 2`` where ``f`` is monotonic on them (the
-    start within about ``Δ⁴`` of the crossing, ``Δ`` the grid step), else by the line
-    through ``f_grid`` and ``f_next`` (at ``idx`` and ``idx + 1``)."""
-    linear = lw[idx] + f_grid / (f_grid - f_next) * (lw[idx + 1] - lw[idx])
-    if not idx.size:
-        return linear
-    i4 = np.clip(idx[:, None] + np.arange(-1, 3), 0, lw.size - 1)
-    h4 = h[i4]
-    a4 = np.abs(h4)
-    f4 = np.where(gain[:, None], np.log(a4), h4.imag / a4)
-    x4 = lw[i4]
-    d = np.diff(f4, axis=1)
-    ok = (((d > 0).all(1) | (d < 0).all(1)) & (i4[:, 0] == idx - 1) & (i4[:, 3] == idx + 2)
-          & (which[i4[:, 0]] == which[idx]) & (which[i4[:, 3]] == which[idx]))
-    # Lagrange's form of the inverse cubic at f = 0: Σ_k x_k Π_{m≠k} f_m/(f_m - f_k)
-    cubic = np.zeros(idx.size)
-    for k in range(4):
-        term = x4[:, k].copy()
-        for m in range(4):
-            if m != k:
-                term *= f4[:, m] / (f4[:, m] - f4[:, k])
-        cubic += term
-    ok &= (cubic >= lw[idx]) & (cubic <= lw[idx + 1])
-    return np.where(ok, cubic, linear)
-
-
 _GAIN, _PHASE, _SM = 0, 1, 2
 _SM_SAMPLES = 65  # the stability margin's dense sample between the grid's neighbours
 
@@ -520,8 +490,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     lo = np.concatenate([lw[idx], fine[rows, ja]])
     hi = np.concatenate([lw[idx + 1], fine[rows, jb]])
     with np.errstate(divide="ignore", invalid="ignore"):
-        x0 = np.concatenate([_crossing_starts(h, lw, which, idx, kind[:idx.size] == _GAIN,
-                                              f_grid, f_next),
+        x0 = np.concatenate([lw[idx] + f_grid / (f_grid - f_next) * (lw[idx + 1] - lw[idx]),
                              np.clip(x_sm, lo[idx.size:], hi[idx.size:])])
     f_lo = np.concatenate([np.sign(f_grid), np.full(K, -1.0)])
     tol = np.where(kind == _SM, 1e-10, 1e-14)
