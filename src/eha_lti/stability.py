@@ -519,11 +519,14 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     with np.errstate(divide="ignore", invalid="ignore"):
         roots = np.exp(_newton(fun, lo, hi, x0, f_lo, tol, kind == _SM))
     values = loops.response(roots, owner)
+    # each loop's gain and phase crossings are contiguous (its grid's share of the grids)
+    cut = np.arange(K + 1)
+    b_gc, b_pc = np.searchsorted(which[i_gc], cut), g + np.searchsorted(which[i_pc], cut)
+    pm_all = (np.degrees(np.angle(values[:g])) + 180.0 + 180.0) % 360.0 - 180.0
     out = []
     for k in range(K):
-        mine = owner == k
-        gc, pc = roots[mine & (kind == _GAIN)], roots[mine & (kind == _PHASE)]
-        h_gc, h_pc = values[mine & (kind == _GAIN)], values[mine & (kind == _PHASE)]
+        gc, pc = roots[b_gc[k]:b_gc[k + 1]], roots[b_pc[k]:b_pc[k + 1]]
+        h_pc = values[b_pc[k]:b_pc[k + 1]]
         i_sm = idx.size + k
         refined = abs(1 + complex(values[i_sm]))
         sample = math.sqrt(min(dist2[k_min[k]], fine_d2[k, j[k]]))
@@ -534,13 +537,14 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         dc, dc_next = h[start[k]], h[min(start[k] + 200, start[k + 1] - 1)]
         dc_pc = bool(dc.real < 0 and abs(dc.imag) < 1e-6 * abs(dc)
                      and abs(dc_next - dc) < 1e-3 * abs(dc))
-        wpc = np.concatenate([[0.0] if dc_pc else [], pc])
-        lpc = np.abs(np.concatenate([[dc] if dc_pc else [], h_pc]))
-        pm = (np.degrees(np.angle(h_gc)) + 180.0 + 180.0) % 360.0 - 180.0
+        if dc_pc:
+            wpc, lpc = np.concatenate([[0.0], pc]), np.abs(np.concatenate([[dc], h_pc]))
+        else:
+            wpc, lpc = pc, np.abs(h_pc)
         with np.errstate(divide="ignore"):  # |L| = 0 at a crossing: any gain keeps it
             gm = 1.0 / lpc if lpc.size else lpc
-        out.append({"omega_pc": wpc, "gm": gm, "omega_gc": gc, "pm_deg": pm,
-                    "sm": float(sm), "omega_sm": w_sm})
+        out.append({"omega_pc": wpc, "gm": gm, "omega_gc": gc,
+                    "pm_deg": pm_all[b_gc[k]:b_gc[k + 1]], "sm": float(sm), "omega_sm": w_sm})
     return out
 
 
