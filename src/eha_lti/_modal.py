@@ -161,6 +161,7 @@ class ModalLoops:
         if any(s[0].shape[0] != n for s in systems):
             raise ValueError("the loops of one ModalLoops must share their order")
         self._systems = systems
+        self._lists: dict[int, tuple[list[complex], list[complex], list[complex]]] = {}
         self.d = np.array([float(s[3][0, 0]) for s in systems])
         if n == 0:
             self.poles = self.residues = self.deflated = np.zeros((self.K, 0), complex)
@@ -238,6 +239,7 @@ class ModalLoops:
             self.switch[k:k + 1]
         out.condition, out.norm = self.condition[k:k + 1], self.norm[k:k + 1]
         out._lu = {0: self._lu[k]} if k in self._lu else {}
+        out._lists = {}
         return out
 
     def _switch_frequencies(self) -> np.ndarray:
@@ -385,6 +387,55 @@ class ModalLoops:
             return [np.full(g.shape, complex(self.d[k])) for k, g in enumerate(grids)]
         return [self._loop_response(k, np.asarray(g, float), rtol)
                 for k, g in enumerate(grids)]
+
+    def slope_at(self, omega: float, k: int = 0) -> tuple[complex, complex]:
+        """``(L, dL/dω)`` of loop ``k`` at one frequency ``omega`` [rad/s] (> 0): the
+        numbers of :meth:`derivatives`, in scalar arithmetic (no arrays for one frequency).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti._modal import ModalLoops
+        >>> A = np.array([[0.0, 1.0], [-2.0, -3.0]])  # 1/((s + 1)(s + 2))
+        >>> B, C, D = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
+        >>> loop = ModalLoops([(A, B, C, D)])
+        >>> L, dL = loop.slope_at(2.0)
+        >>> h, dh, _ = loop.derivatives(np.array([2.0]), np.array([0]))
+        >>> bool(np.isclose(L, h[0], rtol=1e-14)), bool(np.isclose(dL, dh[0], rtol=1e-14))
+        (True, True)
+        """
+        if self.n == 0:
+            return complex(self.d[k]), 0j
+        if k in self._lu and self.condition[k] == math.inf:
+            h, dh, _ = self._lu[k].derivatives(np.array([omega]))
+            return complex(h[0]), complex(dh[0])
+        lists = self._lists.get(k)
+        if lists is None:
+            lists = self._lists[k] = (self.poles[k].tolist(), self.residues[k].tolist(),
+                                      self.deflated[k].tolist())
+        poles, plain, deflated = lists
+        high = omega >= self.switch[k]
+        m = int(self.m[k]) if high else 0
+        s = 1j * omega
+        S0 = S1 = 0j
+        terms = slopes = 0.0
+        for lam, r in zip(poles, deflated if high else plain, strict=True):
+            q = 1.0 / (s - lam)
+            rq = r * q
+            S0 += rq
+            S1 -= rq * q  # d/ds
+            t = abs(rq)
+            terms += t
+            slopes += t * abs(q)
+        if m:  # L - D = s^-m S(s)
+            p = (-1j) ** m * omega ** -float(m)
+            S0, S1 = p * S0, p * (S1 - m * S0 / s)
+            terms, slopes = terms * abs(p), slopes * abs(p)
+        bound = (1.0 + self.condition[k]) * terms + self.condition[k] * self.norm[k] * slopes
+        if not _EPS * bound <= MODAL_RTOL * abs(S0 + self.d[k]):  # as derivatives
+            h, dh, _ = self._lu_loop(k).derivatives(np.array([omega]))
+            return complex(h[0]), complex(dh[0])
+        return S0 + float(self.d[k]), 1j * S1
 
     def derivatives(self, omega: np.ndarray, which: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

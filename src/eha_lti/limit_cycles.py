@@ -858,7 +858,6 @@ def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles
                    math.log(w[j]) + u * math.log(w[j + 1] / w[j]))
                   for i, j, t, u in _segment_intersections(locus, nyq)]
     found: list[LimitCycle] = []
-    zero = np.zeros(1, int)
 
     def response(x: np.ndarray) -> np.ndarray:
         return loop.response(x, np.zeros(x.size, int))
@@ -869,7 +868,7 @@ def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles
 
     for la, lw in starts:
         cycle = None
-        x = _refine_newton(loop, df, la, lw, zero)
+        x = _refine_newton(loop, df, la, lw)
         if x is not None:
             if known(*x):
                 continue
@@ -964,14 +963,14 @@ _DF_STEP = 1e-7  # relative amplitude step of dN/dA in the Newton refinement
 _NEWTON_ITER = 30
 
 
-def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, zero: np.ndarray
+def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float
                    ) -> tuple[float, float] | None:
     """``(A, ω)`` of ``g = 1 + N(A)·L(jω) = 0`` on ``x = (log A, log ω)`` by Newton's method:
     the 2 × 2 real system of ``∂g/∂log A = A N'(A) L`` (``N'`` by a central difference of
     relative step 1e-7) and ``∂g/∂log ω = N ω dL/dω`` (the modal form's closed-form
     derivative), from the start ``(la, lw)``.
 
-    Until a step is below ``1e-12`` of ``max(1, |x|)``, or below ``1e-8`` of it and a
+    Until a step is below ``1e-12`` of ``max(1, |x|)``, or below ``1e-7`` of it and a
     thousandth of the step before (quadratic convergence: the error after it is of the order
     of its square); None (for :func:`_refine`) when a step leaves the box of :func:`_refine`
     (``e`` either side of the start), the system is singular or the iteration does not
@@ -982,11 +981,11 @@ def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, zero:
     for _ in range(_NEWTON_ITER):
         amp, om = math.exp(x_a), math.exp(x_w)
         n3 = df(np.array([amp, amp * (1 + _DF_STEP), amp * (1 - _DF_STEP)]))
-        h, dh, _ = loop.derivatives(np.array([om]), zero)
-        n, l0 = complex(n3[0]), complex(h[0])
+        l0, dl = loop.slope_at(om)
+        n = complex(n3[0])
         g = 1 + n * l0
         g_a = (complex(n3[1]) - complex(n3[2])) / (2 * _DF_STEP) * l0  # dN/dlog A · L
-        g_w = n * om * complex(dh[0])  # N · dL/dlog ω
+        g_w = n * om * dl  # N · dL/dlog ω
         det = g_a.real * g_w.imag - g_w.real * g_a.imag
         if not (math.isfinite(det) and det != 0.0):
             return None
@@ -996,7 +995,7 @@ def _refine_newton(loop: ModalLoops, df: DFCallable, la: float, lw: float, zero:
         if not (abs(x_a - la) <= 1.0 and abs(x_w - lw) <= 1.0):
             return None
         size = max(abs(step_a) / max(1.0, abs(x_a)), abs(step_w) / max(1.0, abs(x_w)))
-        if size <= 1e-12 or (size <= 1e-8 and size <= 1e-3 * prev):
+        if size <= 1e-12 or (size <= 1e-7 and size <= 1e-3 * prev):
             return math.exp(x_a), math.exp(x_w)
         prev = size
     return None
