@@ -295,16 +295,23 @@ def failed_row(task: PointTask, index: int, values: tuple, err: BaseException
 
 def _linear_columns(params: EHAParameters, config: str, cuts: tuple[str, ...]
                     ) -> dict[str, Any]:
+    # the margins carry the verdict of the closed-loop poles (computed once)
+    table = stability.cut_margins(params, config, cuts) if cuts else ()
     poles = loops.closed_loop_poles(params, config)
-    v = stability.verdict(poles)
+    if table:
+        word, max_real = table[0].verdict, table[0].max_real_pole
+    else:
+        v = stability.verdict(poles)
+        word, max_real = v.verdict, v.max_real_pole
     # Poles at the origin within the verdict's tolerance (the MIL loop's structural one).
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(poles)))) if poles.size else 0.0
-    moving = poles[np.abs(poles) > tol]
+    magnitude = np.abs(poles)
+    tol = 1e-9 * max(1.0, float(magnitude.max())) if poles.size else 0.0
+    moving = poles[magnitude > tol]
     out: dict[str, Any] = {
-        "verdict": v.verdict, "max_real_pole": v.max_real_pole,
+        "verdict": word, "max_real_pole": max_real,
         "max_real_pole_excl_origin": float(moving.real.max()) if moving.size else -math.inf,
     }
-    for cut, m in zip(cuts, stability.cut_margins(params, config, cuts), strict=True):
+    for cut, m in zip(cuts, table, strict=True):
         out.update({f"gm_{cut}": m.gm, f"gm_db_{cut}": m.gm_db, f"pm_deg_{cut}": m.pm_deg,
                     f"sm_{cut}": m.sm})
     return out

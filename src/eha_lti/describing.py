@@ -63,6 +63,7 @@ from ._validation import (
 __all__ = [
     "Gb",
     "backlash_df",
+    "backlash_df_of",
     "to_control_backlash",
     "coulomb_df",
     "chinniah_df",
@@ -328,6 +329,46 @@ def backlash_df(theta_m: npt.ArrayLike, b: float, k: float = 1.0) -> ComplexResu
     ((2,), 0j, True)
     """
     return _backlash_df(theta_m, b, k, "theta_m")
+
+
+def backlash_df_of(b: float, k: float = 1.0, complex_out: bool = True
+                   ) -> Callable[[npt.ArrayLike], Any]:
+    """The backlash describing function of half-width `b` as a function of the amplitude
+    alone: :func:`backlash_df` (``complex_out=False``: :func:`Gb`), `b` and `k` checked
+    here once, the amplitudes at every call.
+
+    Parameters
+    ----------
+    b : float
+        Backlash half-width [rad], finite and >= 0.
+    k : float, optional
+        Slope of the characteristic in contact [-], finite and > 0.
+    complex_out : bool, optional
+        The complex describing function (default) or its real part, Eq. (4) of [1].
+
+    Returns
+    -------
+    callable
+        ``θm -> N(θm)`` [-], as :func:`backlash_df` (or :func:`Gb`) of ``(θm, b, k)``.
+
+    Examples
+    --------
+    >>> from eha_lti.describing import backlash_df, backlash_df_of
+    >>> N = backlash_df_of(0.01)
+    >>> complex(N(0.05)) == complex(backlash_df(0.05, 0.01))
+    True
+    >>> float(backlash_df_of(0.01, complex_out=False)(0.02).round(12))
+    0.5
+    """
+    b_ = check_number("b", b, low=0.0, unit="rad")
+    k_ = check_number("k", k, low=0.0, low_open=True)
+    complex_out = check_bool("complex_out", complex_out)
+
+    def N(theta_m: npt.ArrayLike) -> Any:
+        theta = check_real_array("theta_m", theta_m, unit="rad", positive=True)
+        return _backlash(theta, b_, k_, complex_out=complex_out)
+
+    return N
 
 
 def to_control_backlash(b: float) -> control.friction_backlash_nonlinearity:

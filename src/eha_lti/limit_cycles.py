@@ -1162,8 +1162,8 @@ def backlash_df_callable(b: float, complex_df: bool = True) -> DFCallable:
     (0.5, 0.0)
     """
     b = check_number("b", b, low=0.0, low_open=True, unit="rad")
-    f = describing.backlash_df if check_bool("complex_df", complex_df) else describing.Gb
-    return lambda A: np.asarray(f(np.asarray(A, float), b), complex)
+    f = describing.backlash_df_of(b, complex_out=check_bool("complex_df", complex_df))
+    return lambda A: np.asarray(f(np.asarray(A, float)), complex)
 
 
 def _backlash_matrices(params: EHAParameters, config: str
