@@ -703,7 +703,9 @@ def _locus_parameter(N: np.ndarray) -> tuple[str, np.ndarray] | None:
     if np.all(N.imag == 0):
         key, t = "value", N.real
     else:
-        key, t = "phase", np.unwrap(np.angle(N))
+        key, t = "phase", np.angle(N)
+        if np.any(np.abs(np.diff(t)) >= np.pi):  # else unwrap leaves the phase as it is
+            t = np.unwrap(t)
     step = np.diff(t)
     if np.all(step > 0) or np.all(step < 0):
         return key, t
@@ -820,7 +822,7 @@ def find_limit_cycles(L: Any, nonlinearity: Any, amplitudes: Any, omega: Any,
     A = check_grid("amplitudes", amplitudes)
     w = check_grid("omega", omega, unit="rad/s")
     system = (Lss.A, Lss.B, Lss.C, Lss.D)
-    return _search(system, _poles(Lss.A), df, A, w, tol, method)
+    return _search(system, ModalLoops.of(system), df, A, w, tol, method)
 
 
 def _poles(A: np.ndarray) -> np.ndarray:
@@ -828,11 +830,12 @@ def _poles(A: np.ndarray) -> np.ndarray:
     return np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
 
 
-def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles: np.ndarray,
+def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], loop: ModalLoops,
             df: DFCallable, A: np.ndarray, w: np.ndarray, tol: float, method: str
             ) -> list[LimitCycle]:
-    """:func:`find_limit_cycles` of the SISO loop ``system`` (``(A, B, C, D)``, its poles
-    ``poles``) on the checked grids.
+    """:func:`find_limit_cycles` of the SISO loop ``system`` (``(A, B, C, D)``, its modal
+    form ``loop``: :meth:`eha_lti._modal.ModalLoops.of`) on the checked grids; the
+    validity's roots with ``N = 0`` are the modal form's poles.
 
     The grid's ``L(jω)`` is the modal form's to :data:`eha_lti._modal.GRID_RTOL` (the
     starts are refined); the refinement and the classification evaluate it to
@@ -843,7 +846,7 @@ def _search(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], poles
     A, N = A[alive], N[alive]
     if A.size < 2:
         return []
-    loop = ModalLoops.of(system)  # the reduction of the margins, where they were computed
+    poles = loop.poles[0]
     nyq = loop.response(w, np.zeros(w.size, int), rtol=GRID_RTOL)
     how = _locus_parameter(N) if method != "polylines" else None
     if method == "amplitude" and how is None:
@@ -1287,9 +1290,9 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     if cut == "backlash":
         system = _backlash_matrices(params, config)
         complex_df = check_bool("complex_df", complex_df)
-        poles = _poles(system[0])
-        A0, w0 = _default_grids(params, poles, n_a, n_w)
-        cycles = _search(system, poles, as_df(backlash_df_callable(params.b, complex_df)),
+        loop = ModalLoops.of(system)  # the margins' reduction, where they were computed
+        A0, w0 = _default_grids(params, loop.poles[0], n_a, n_w)
+        cycles = _search(system, loop, as_df(backlash_df_callable(params.b, complex_df)),
                          check_grid("amplitudes", A0 if amplitudes is None else amplitudes),
                          check_grid("omega", w0 if omega is None else omega, unit="rad/s"),
                          1e-10, check_choice("method", method,
