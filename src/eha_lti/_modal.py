@@ -263,6 +263,8 @@ class ModalLoops:
         s = 1j * w
         q = 1.0 / (s[:, None] - self.poles[which])
         high = w >= self.switch[which]
+        if not high.any():  # the partial fractions throughout
+            return s, q, self.residues[which], np.ones(w.size)
         r = np.where(high[:, None], self.deflated[which], self.residues[which])
         m = np.where(high, self.m[which], 0)
         p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m

@@ -495,6 +495,9 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     f_lo = np.concatenate([np.sign(f_grid), np.full(K, -1.0)])
     tol = np.where(kind == _SM, 1e-10, 1e-14)
 
+    # L and its first two derivatives in log ω where each root was last evaluated
+    last = np.full((4, kind.size), np.nan, complex)  # x, L, dL/dx, d²L/dx²
+
     def fun(x: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         kd = kind[live]
         om = np.exp(x)
@@ -504,6 +507,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         absL = np.abs(L)
         z = 1 + L
         Lxx = Lx + om * om * d2L
+        last[:, live] = x, L, Lx, Lxx
         g1 = 2 * (z.conjugate() * Lx).real  # d|1 + L|²/d log ω
         g1 = np.where(np.abs(g1) <= 1e-14 * (z.real ** 2 + z.imag ** 2), 0.0, g1)  # flat
         du = Lxx / L - u * u  # d²log L/d(log ω)²
@@ -517,8 +521,15 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         return f, fp, fpp
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.exp(_newton(fun, lo, hi, x0, f_lo, tol, kind == _SM))
-    values = loops.response(roots, owner)
+        x_roots = _newton(fun, lo, hi, x0, f_lo, tol, kind == _SM)
+    roots = np.exp(x_roots)
+    # L at the roots: Taylor's from the last evaluation where the last step was below 1e-6
+    # (the remainder ~|d³L/dx³| step³/6, below 1e-18), evaluated again elsewhere
+    step = x_roots - last[0].real
+    values = last[1] + step * (last[2] + 0.5 * step * last[3])
+    again = np.flatnonzero(~(np.abs(step) <= 1e-6))
+    if again.size:
+        values[again] = loops.response(roots[again], owner[again])
     # each loop's gain and phase crossings are contiguous (its grid's share of the grids)
     cut = np.arange(K + 1)
     b_gc, b_pc = np.searchsorted(which[i_gc], cut), g + np.searchsorted(which[i_pc], cut)
