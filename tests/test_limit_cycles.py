@@ -384,3 +384,42 @@ def test_amplitude_search_refuses_a_non_monotonic_describing_function():
         lc.find_limit_cycles(L, N, A, w, method="amplitude")
     _same_cycles(lc.find_limit_cycles(L, N, A, w),
                  lc.find_limit_cycles(L, N, A, w, method="polylines"))
+
+
+def test_refined_cycles_against_least_squares_and_the_lu_route():
+    # A study's cycles (Newton on the modal form) against the previous route: scipy's
+    # least_squares on python-control's own evaluation of L(jω) (and the closed-form DF) from
+    # starts 1% away, and each cycle's classification by limit_cycle_at (LU solves of
+    # (jωI - A) for L): the same roots to 1e-9 relative (both converge to |1 + N·L| of
+    # rounding; the roots' conditioning is below 1e3), the same labels and validity, and the
+    # same number of cycles as the polylines search.
+    from scipy.optimize import least_squares
+
+    grid = [dataclasses.replace(P, KposMIL=kp, Kinner=ki)
+            for kp in (1e4, 1.5e5, 3e5, 5e5) for ki in (0.0, 0.5, 1.0)]
+    n = 0
+    for p in grid:
+        L = loops.open_loop(p, "mil", "backlash")
+        N = lc.backlash_df_callable(p.b)
+        cycles = lc.limit_cycles(p, "mil", n_amplitudes=300, n_omega=1500)
+        assert len(cycles) == len(lc.limit_cycles(p, "mil", n_amplitudes=300, n_omega=1500,
+                                                  method="polylines"))
+        for c in cycles:
+            def g(x, L=L, b=p.b):
+                v = 1 + complex(describing.backlash_df(math.exp(x[0]), b)) * complex(
+                    L(1j * math.exp(x[1])))
+                return [v.real, v.imag]
+
+            sol = least_squares(g, [math.log(1.01 * c.amplitude), math.log(0.99 * c.omega)],
+                                xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            assert math.exp(sol.x[0]) == pytest.approx(c.amplitude, rel=1e-9)
+            assert math.exp(sol.x[1]) == pytest.approx(c.omega, rel=1e-9)
+            ref = lc.limit_cycle_at(L, N, c.amplitude, c.omega)
+            assert (ref.stability, ref.stable, ref.loeb_stable) == (c.stability, c.stable,
+                                                                   c.loeb_stable)
+            assert ref.validity.reasons == c.validity.reasons
+            assert ref.validity.filter_ratio == pytest.approx(c.validity.filter_ratio, rel=1e-9)
+            scale = float(np.max(np.abs(ref.validity.cycle_roots)))  # the roots' rounding
+            assert abs(ref.other_roots_max_real - c.other_roots_max_real) <= 1e-12 * scale
+            n += 1
+    assert n >= 10

@@ -282,3 +282,45 @@ def test_stability_margin_finds_a_dip_narrower_than_the_grid():
     w = np.linspace(162.9, 164.9, 200001)
     assert m.sm == pytest.approx(np.min(np.abs(1 + L(1j * w))), rel=1e-6)
     assert m.sm < 0.75
+
+
+def test_remembered_loops_are_new_reductions_bit_for_bit():
+    # A loop found again by its matrices (ModalLoops.of after remember) carries the arrays
+    # of a reduction of that loop alone: no result depends on what was reduced before.
+    fields = ("poles", "residues", "deflated", "m", "switch", "condition", "norm", "d")
+    for config in configs.CONFIGS:
+        for p in (P, dataclasses.replace(P, KposMIL=3e5, Kinner=0.7)):
+            cuts = configs.cuts_for(config, linear=False)
+            systems = _loopmatrices.cut_matrices(p, config, cuts, with_gain=True)
+            by_order = {}
+            for s in systems:
+                by_order.setdefault(s[0].shape[0], []).append(s)
+            for members in by_order.values():
+                _modal.ModalLoops(members).remember()
+                for s in members:
+                    found, alone = _modal.ModalLoops.of(s), _modal.ModalLoops([s])
+                    for name in fields:
+                        assert np.array_equal(getattr(found, name), getattr(alone, name)), \
+                            (config, name)
+                    w = stability._grid(alone.poles[0])
+                    assert np.array_equal(found.response(w, np.zeros(w.size, int)),
+                                          alone.response(w, np.zeros(w.size, int)))
+
+
+def test_slope_at_is_the_vectorised_derivative():
+    # one frequency in scalar arithmetic against the arrays' evaluation, on both forms
+    # (below and above the switch) and where the LU solve takes over (near s = 0 of
+    # s/((s + 1)(s + 2)), test_cancelling_sum_falls_back_to_lu_solves); rounding apart
+    A, B, C, D = _loopmatrices.open_loop_matrices(P, "mil", "position", with_gain=True)
+    loop = _modal.ModalLoops([(A, B, C, D)])
+    for w0 in (3.0, 180.0, 4e4):
+        h, dh, _ = loop.derivatives(np.array([w0]), np.zeros(1, int))
+        L, dL = loop.slope_at(w0)
+        assert abs(L - h[0]) <= 1e-13 * abs(h[0]) and abs(dL - dh[0]) <= 1e-12 * abs(dh[0])
+    A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+    small = _modal.ModalLoops([(A, np.array([[0.0], [1.0]]), np.array([[0.0, 1.0]]),
+                                np.zeros((1, 1)))])
+    s = 1e-9j
+    L, dL = small.slope_at(1e-9)
+    assert abs(L - s / ((s + 1) * (s + 2))) <= 1e-12 * abs(L)
+    assert abs(dL - 1j * (2 - s * s) / ((s + 1) * (s + 2)) ** 2) <= 1e-9 * abs(dL)
