@@ -578,15 +578,17 @@ def _margins_from(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 
 def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdict,
                     config: str, cut: str, Gb: float) -> Margins:
-    gm_all, wpc_all, pm_all, wgc_all = c["gm"], c["omega_pc"], c["pm_deg"], c["omega_gc"]
-    if gm_all.size:
-        i = int(np.argmin(np.abs(np.log(gm_all))))
-        gm, omega_pc = float(gm_all[i]), float(wpc_all[i])
+    gm_all, wpc_all, pm_all, wgc_all = (tuple(c[k].tolist()) for k in
+                                        ("gm", "omega_pc", "pm_deg", "omega_gc"))
+    if gm_all:  # the crossing nearest 1 in dB (the first of equals, as numpy's argmin)
+        i = min(range(len(gm_all)), key=lambda i: abs(math.log(gm_all[i]))
+                if gm_all[i] > 0 else math.inf)
+        gm, omega_pc = gm_all[i], wpc_all[i]
     else:
         gm, omega_pc = math.inf, math.nan
-    if pm_all.size:
-        j = int(np.argmin(np.abs(pm_all)))
-        pm, omega_gc = float(pm_all[j]), float(wgc_all[j])
+    if pm_all:
+        j = min(range(len(pm_all)), key=lambda j: abs(pm_all[j]))
+        pm, omega_gc = pm_all[j], wgc_all[j]
     else:
         pm, omega_gc = math.inf, math.nan
     gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
@@ -594,8 +596,7 @@ def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdic
     return Margins(
         config=config, cut=cut, Gb=Gb, gm=gm, gm_db=gm_db, omega_pc=omega_pc, pm_deg=pm,
         omega_gc=omega_gc, sm=c["sm"], omega_sm=c["omega_sm"],
-        crossings=Crossings(gm=tuple(gm_all.tolist()), omega_pc=tuple(wpc_all.tolist()),
-                            pm_deg=tuple(pm_all.tolist()), omega_gc=tuple(wgc_all.tolist())),
+        crossings=Crossings(gm=gm_all, omega_pc=wpc_all, pm_deg=pm_all, omega_gc=wgc_all),
         verdict=v.verdict, max_real_pole=v.max_real_pole,
         open_loop_unstable_poles=int(np.sum(ol_poles.real > tol)),
     )
