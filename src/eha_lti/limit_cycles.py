@@ -1188,7 +1188,8 @@ def _backlash_loop(params: EHAParameters, config: str) -> control.StateSpace:
 
 def _default_grids(params: EHAParameters, poles: np.ndarray,
                    n_amplitudes: int, n_omega: int) -> tuple[np.ndarray, np.ndarray]:
-    """The default grids of :func:`limit_cycles` for a loop of poles ``poles`` [1/s]."""
+    """The default grids of :func:`limit_cycles` for a loop of poles ``poles`` [1/s]
+    (increasing, finite and > 0 by construction: :func:`find_limit_cycles`' checks hold)."""
     poles = np.abs(poles)
     hi = 1e2 * max(1.0, float(poles.max()))
     A = params.b * (1.0 + np.logspace(-8, 4, n_amplitudes))
@@ -1293,8 +1294,8 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
         loop = ModalLoops.of(system)  # the margins' reduction, where they were computed
         A0, w0 = _default_grids(params, loop.poles[0], n_a, n_w)
         cycles = _search(system, loop, as_df(backlash_df_callable(params.b, complex_df)),
-                         check_grid("amplitudes", A0 if amplitudes is None else amplitudes),
-                         check_grid("omega", w0 if omega is None else omega, unit="rad/s"),
+                         A0 if amplitudes is None else check_grid("amplitudes", amplitudes),
+                         w0 if omega is None else check_grid("omega", omega, unit="rad/s"),
                          1e-10, check_choice("method", method,
                                              ("auto", "amplitude", "polylines")))
         return [dataclasses.replace(c, amplitude_over_b=c.amplitude / params.b,

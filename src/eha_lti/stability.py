@@ -372,6 +372,29 @@ def _log_grid(poles: np.ndarray) -> np.ndarray:
     return np.linspace(math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1)
 
 
+def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """:func:`_log_grid` of each row of ``poles`` ``(K, n)``, concatenated, and their sizes:
+    the same numbers (``numpy.linspace``'s ``start + j·step``, its last point ``stop``)."""
+    if not poles.shape[1]:
+        grids = [_log_grid(p) for p in poles]
+        return np.concatenate(grids), [g.size for g in grids]
+    mag = np.abs(poles)
+    top = mag.max(1)
+    nz = np.where(mag > 1e-9 * np.maximum(1.0, top)[:, None], mag, np.inf).min(1)
+    bounds = []
+    for t, z in zip(top.tolist(), nz.tolist(), strict=True):
+        lo = 1e-4 * (z if z < math.inf else 1.0)
+        hi = 1e3 * max(1.0, t)
+        bounds.append((math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1))
+    sizes = [b[2] for b in bounds]
+    first = np.repeat(np.cumsum([0, *sizes[:-1]]), sizes)
+    j = np.arange(first.size, dtype=float) - first
+    step = np.repeat([(b[1] - b[0]) / (b[2] - 1) for b in bounds], sizes)
+    lw = j * step + np.repeat([b[0] for b in bounds], sizes)
+    lw[np.cumsum(sizes) - 1] = [b[1] for b in bounds]
+    return lw, sizes
+
+
 def _grid(poles: np.ndarray) -> np.ndarray:
     """The crossing search's grid [rad/s] (:func:`_log_grid`)."""
     return np.exp(_log_grid(poles))
@@ -442,10 +465,8 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     per iteration (two to four iterations).
     """
     K = loops.K
-    log_grids = [_log_grid(loops.poles[k]) for k in range(K)]
-    sizes = [g.size for g in log_grids]
+    lw, sizes = _log_grids(loops.poles)
     start = np.cumsum([0, *sizes])
-    lw = np.concatenate(log_grids)
     w = np.exp(lw)
     which = np.repeat(np.arange(K), sizes)
     h = np.concatenate(loops.segments([w[start[k]:start[k + 1]] for k in range(K)],
