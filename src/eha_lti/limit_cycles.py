@@ -18,10 +18,11 @@ monotonic in the amplitude, as the backlash's is, the phase of ``-1/L(jω)`` fix
 amplitude that can answer at each frequency, and a cycle lies where the magnitudes cross
 between two frequencies of the grid (linear in the grid sizes); for any other, the Nyquist
 curve ``L(jω)`` and the locus ``-1/N(A)`` are intersected as polylines (every segment pair
-at once, in numpy: quadratic).  Each start is refined by scipy's bounded ``least_squares``
-(trust-region reflective) on ``g(log A, log ω) = 1 + N(A)·L(jω)`` to ``|g| < 1e-10``, and
-duplicates are merged; ``L(jω)`` comes from the loop's modal form
-(:mod:`eha_lti._modal`).  Inside
+at once, in numpy: quadratic).  Each start is refined on ``g(log A, log ω) = 1 +
+N(A)·L(jω)`` to ``|g| < 1e-10`` by Newton's method (``dL/dω`` of the modal form, ``dN/dA``
+by a central difference), or, where that does not settle within a factor ``e`` of the
+start, by scipy's bounded ``least_squares`` (trust-region reflective), and duplicates are
+merged; ``L(jω)`` comes from the loop's modal form (:mod:`eha_lti._modal`).  Inside
 the backlash dead zone (``A ≤ b``, ``N = 0``) the locus is at infinity: those amplitudes are
 dropped before ``-1/N`` is formed, so no division by zero occurs (python-control's
 ``describing_function_response`` returns NaN intersections there).

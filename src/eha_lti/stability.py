@@ -453,16 +453,18 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
 
     Each loop's grid spans 1e-4 times its smallest non-zero pole magnitude to 1e3 times the
     largest, 200 points a decade; sign changes of ``log|L|`` (gain crossings) and of
-    ``Im L`` with ``Re L < 0`` (phase crossings at -180°) are refined by Newton's method in
+    ``Im L`` with ``Re L < 0`` (phase crossings at -180°) are refined by Halley's method in
     ``log ω`` from the interpolated grid crossing, with bisection where a step would leave
-    the grid interval, to ``1e-14`` in ``log ω``.  A phase crossing at ω = 0 is reported
-    when ``L(0)`` is finite, real and negative.  The stability margin, the smallest
-    ``|1 + L|``, is searched between the grid minimum's neighbours on a dense sample (a
-    lightly damped resonance can leave a dip narrower than the grid) and refined from its
-    best point by the same iteration on ``d|1 + L|²/d log ω = 0`` (from the parabola through
-    the three best samples, to ``1e-10`` in ``log ω``; the sample's value where that is not
+    the grid interval (:func:`_newton`: to ``1e-14`` in ``log ω``, or a converged step
+    below ``1e-7``).  A phase crossing at ω = 0 is reported when ``L(0)`` is finite, real
+    and negative.  The stability margin, the smallest ``|1 + L|``, is searched between the
+    grid minimum's neighbours on a dense sample (a lightly damped resonance can leave a dip
+    narrower than the grid) and refined from its best point by Newton's method on
+    ``d|1 + L|²/d log ω = 0`` (from the parabola through the three best samples, to
+    ``1e-10`` in ``log ω`` or a step below ``1e-7``; the sample's value where that is not
     smaller).  All the loops at once: one evaluation of every ``L_k`` and its derivatives
-    per iteration (two to four iterations).
+    per iteration (mostly two); ``L`` at the roots from the last evaluation's Taylor
+    polynomial.
     """
     K = loops.K
     lw, sizes = _log_grids(loops.poles)
