@@ -32,12 +32,10 @@ __all__ = ["NON_FLOAT", "POINT_BYTES", "POINT_SECONDS", "SIM_DEFAULTS", "GridIte
            "rows_equal", "to_pandas", "write_csv"]
 
 #: Estimated wall time of the parts of a point [s], for the time estimates and the default
-#: executor's break-even: measured on the project's 2-core machine at load average 1.2-1.5
-#: (``python benchmarks/run.py --cases 7``: verdict about 0.2 ms with the blocks of a new
-#: parameter set; margins of one cut about 0.6 ms; limit cycles on the study's 300 × 1500
-#: grids about 1.4 ms), with a margin of 2-5 for a loaded machine; the simulation adds its
-#: steps, :data:`eha_lti.simulate.STEP_SECONDS` each.
-POINT_SECONDS = {"verdict": 1e-3, "cut": 1.5e-3, "limit_cycles": 5e-3, "simulation": 5e-3}
+#: executor's break-even: measured on the project's 2-core machine under load (load average
+#: 4-6: verdict 0.1-0.2 ms; margins of one cut 1.3-1.7 ms; limit cycles on the default
+#: grids 2-10 ms; the simulation adds its steps, :data:`eha_lti.simulate.STEP_SECONDS` each).
+POINT_SECONDS = {"verdict": 1e-3, "cut": 3e-3, "limit_cycles": 2e-2, "simulation": 5e-3}
 #: Memory of one point's row in the parent [bytes]: its columns (:class:`Rows`, 8 bytes a
 #: value, about 40 values) and a margin for the words and the outputs.
 POINT_BYTES = 1024
