@@ -15,7 +15,8 @@ connection map and every closed matrix bit for bit equal to those of the python-
 route, which :mod:`eha_lti.loops` keeps for the systems it returns.
 
 The block matrices of a parameter set and its closed-loop poles are cached (the last 32
-sets): a study point asks for them at its verdict and at every cut.  The arrays returned are
+sets), and so are its cuts' matrices (the last 128): a study point asks for them at its
+verdict, at every cut and at the limit-cycle search.  The arrays returned are
 new ones (the cached ones are read-only).
 
 References
@@ -41,7 +42,7 @@ from .parameters import EHAParameters, check_params
 from .transfer import loop_polynomials
 
 __all__ = ["CUT_POINTS", "Block", "blocks", "check_backlash_gain", "closed_loop_matrices",
-           "closed_loop_poles", "open_loop_matrices", "stacked"]
+           "closed_loop_poles", "cut_matrices", "open_loop_matrices", "stacked"]
 
 #: For each cut: (block whose input is renamed, the signal it consumed, the loop's output).
 CUT_POINTS = {
@@ -353,11 +354,47 @@ def open_loop_matrices(params: EHAParameters, config: str = "mil", cut: str = "b
     ((7, 7), (7, 1), (1, 7), (1, 1))
     """
     check_cut(config, cut)
+    return cut_matrices(params, config, (cut,), Gb, with_gain)[0]
+
+
+def cut_matrices(params: EHAParameters, config: str, cuts: Sequence[str], Gb: float = 1.0,
+                 with_gain: bool = False
+                 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`open_loop_matrices` of each of the loop cuts ``cuts`` of ``config`` (checked
+    by the caller: :func:`eha_lti.configs.check_cut`), the parameters and the blocks' matrices
+    checked and fetched once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from eha_lti import EHAParameters
+    >>> from eha_lti._loopmatrices import cut_matrices, open_loop_matrices
+    >>> p = EHAParameters()
+    >>> both = cut_matrices(p, "mil", ("speed", "backlash"))
+    >>> all(np.array_equal(a, b) for a, b in zip(both[1], open_loop_matrices(p, "mil")))
+    True
+    """
     Gb = check_backlash_gain(Gb)
-    base = _base(check_params(params), check_config(config), Gb)
-    t = _cut_template(base, config, cut)
+    check_params(params)
+    check_config(config)
+    out = []
+    for cut in cuts:
+        A_cut, B_cut, C_cut, D_cut = (m.copy() for m in _cut_cached(params, config, cut, Gb))
+        if with_gain and cut == "backlash":
+            B_cut, D_cut = B_cut * Gb, D_cut * Gb
+        out.append((A_cut, B_cut, C_cut, D_cut))
+    return out
+
+
+@functools.lru_cache(maxsize=128)
+def _cut_cached(params: EHAParameters, config: str, cut: str, Gb: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    # Cached: a study point asks for its backlash cut for the margins and the limit cycles.
+    base = _base(params, config, Gb)
     A, B, C, D = base.matrices
-    n, nu, ny = A.shape[0], t.u_keep.size, t.y_keep.size
+    n = A.shape[0]
+    t = _cut_template(base, config, cut)
+    nu, ny = t.u_keep.size, t.y_keep.size
     B2 = np.zeros((n, nu + t.D_added.shape[1]))
     B2[:, :nu] = B[:, t.u_keep]
     C2 = np.zeros((ny + t.D_added.shape[0], n))
@@ -365,10 +402,10 @@ def open_loop_matrices(params: EHAParameters, config: str = "mil", cut: str = "b
     D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
     D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
     D2[ny:, nu:] = t.D_added
-    A, B, C, D = _blockalgebra.close(A, B2, C2, D2, *t.structure)
-    if with_gain and cut == "backlash":
-        B, D = B * Gb, D * Gb
-    return A, B, C, D
+    out = _blockalgebra.close(A, B2, C2, D2, *t.structure)
+    for m in out:
+        m.setflags(write=False)
+    return out
 
 
 class _CutTemplate(NamedTuple):

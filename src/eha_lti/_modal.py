@@ -30,6 +30,13 @@ Against 40-digit evaluations on every loop cut of the package the result is as a
 the stacked LU solve of :func:`eha_lti.stability.frequency_response` (both within 1e-8,
 where the low-frequency pole-zero pairs of the MIL loops make ``L`` itself ill-conditioned;
 mostly 1e-11 or better).
+
+The reductions of the last loops reduced together can be kept (:meth:`ModalLoops.remember`)
+and found again by their matrices (:meth:`ModalLoops.of`): a study point reduces its cuts
+for the margins and searches the limit cycles on its backlash cut.  A loop found so carries
+the arrays of a reduction of that loop alone, bit for bit (the reduction works matrix by
+matrix on the stacked arrays; the tests hold it), so no result depends on what was computed
+before.
 """
 
 from __future__ import annotations
@@ -51,6 +58,15 @@ MODAL_RTOL = 1e-10
 GRID_RTOL = 1e-6
 _EPS = float(np.finfo(float).eps)
 _GATHER = 1024  # up to this many frequencies, all the loops in one pass of (N, n) arrays
+_REMEMBERED: dict[tuple, tuple[ModalLoops, int]] = {}  # ModalLoops.remember: (loops, k)
+_MAX_REMEMBERED = 16
+
+System = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _system_key(system: System) -> tuple:
+    """A loop's matrices as a dictionary key: their shapes, types and bytes."""
+    return tuple((m.shape, m.dtype.str, m.tobytes()) for m in map(np.asarray, system))
 
 
 def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
@@ -145,6 +161,7 @@ class ModalLoops:
         if any(s[0].shape[0] != n for s in systems):
             raise ValueError("the loops of one ModalLoops must share their order")
         self._systems = systems
+        self._lists: dict[int, tuple[list[complex], list[complex], list[complex]]] = {}
         self.d = np.array([float(s[3][0, 0]) for s in systems])
         if n == 0:
             self.poles = self.residues = self.deflated = np.zeros((self.K, 0), complex)
@@ -182,6 +199,49 @@ class ModalLoops:
             self.condition[k] = math.inf
             self.poles[k] = self._lu[k].poles
 
+    def remember(self) -> None:
+        """Keep these loops for :meth:`of` (the last 16 loops remembered)."""
+        for k, system in enumerate(self._systems):
+            key = _system_key(system)
+            _REMEMBERED.pop(key, None)
+            _REMEMBERED[key] = (self, k)
+        while len(_REMEMBERED) > _MAX_REMEMBERED:
+            del _REMEMBERED[next(iter(_REMEMBERED))]
+
+    @classmethod
+    def of(cls, system: System) -> ModalLoops:
+        """``ModalLoops([system])``: a remembered loop of these matrices (:meth:`remember`,
+        :meth:`loop`) or a new reduction, the same arrays either way.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti._modal import ModalLoops
+        >>> A = np.array([[0.0, 1.0], [-2.0, -3.0]])
+        >>> B, C, D = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
+        >>> both = ModalLoops([(A, B, C, D), (A, B, 2 * C, D)])
+        >>> both.remember()
+        >>> again = ModalLoops.of((A, B, 2 * C, D))
+        >>> bool(np.array_equal(again.residues, ModalLoops([(A, B, 2 * C, D)]).residues))
+        True
+        """
+        hit = _REMEMBERED.get(_system_key(system))
+        return cls([system]) if hit is None else hit[0].loop(hit[1])
+
+    def loop(self, k: int) -> ModalLoops:
+        """Loop ``k`` alone: ``ModalLoops([systems[k]])`` from these arrays (not reduced
+        again)."""
+        out = ModalLoops.__new__(ModalLoops)
+        out.K, out.n, out._systems = 1, self.n, [self._systems[k]]
+        out.d, out.poles, out.residues = self.d[k:k + 1], self.poles[k:k + 1], \
+            self.residues[k:k + 1]
+        out.deflated, out.m, out.switch = self.deflated[k:k + 1], self.m[k:k + 1], \
+            self.switch[k:k + 1]
+        out.condition, out.norm = self.condition[k:k + 1], self.norm[k:k + 1]
+        out._lu = {0: self._lu[k]} if k in self._lu else {}
+        out._lists = {}
+        return out
+
     def _switch_frequencies(self) -> np.ndarray:
         """Per loop, the frequency where the two rounding bounds meet far above the poles,
         ``Σ|r_i|/ω = Σ|r_i λ_i^m|/ω^(m+1)``: ``ω = (Σ|r_i λ_i^m|/Σ|r_i|)^(1/m)`` (``inf``
@@ -203,6 +263,8 @@ class ModalLoops:
         s = 1j * w
         q = 1.0 / (s[:, None] - self.poles[which])
         high = w >= self.switch[which]
+        if not high.any():  # the partial fractions throughout
+            return s, q, self.residues[which], np.ones(w.size)
         r = np.where(high[:, None], self.deflated[which], self.residues[which])
         m = np.where(high, self.m[which], 0)
         p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
@@ -328,6 +390,55 @@ class ModalLoops:
         return [self._loop_response(k, np.asarray(g, float), rtol)
                 for k, g in enumerate(grids)]
 
+    def slope_at(self, omega: float, k: int = 0) -> tuple[complex, complex]:
+        """``(L, dL/dω)`` of loop ``k`` at one frequency ``omega`` [rad/s] (> 0): the
+        numbers of :meth:`derivatives`, in scalar arithmetic (no arrays for one frequency).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from eha_lti._modal import ModalLoops
+        >>> A = np.array([[0.0, 1.0], [-2.0, -3.0]])  # 1/((s + 1)(s + 2))
+        >>> B, C, D = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1))
+        >>> loop = ModalLoops([(A, B, C, D)])
+        >>> L, dL = loop.slope_at(2.0)
+        >>> h, dh, _ = loop.derivatives(np.array([2.0]), np.array([0]))
+        >>> bool(np.isclose(L, h[0], rtol=1e-14)), bool(np.isclose(dL, dh[0], rtol=1e-14))
+        (True, True)
+        """
+        if self.n == 0:
+            return complex(self.d[k]), 0j
+        if k in self._lu and self.condition[k] == math.inf:
+            h, dh, _ = self._lu[k].derivatives(np.array([omega]))
+            return complex(h[0]), complex(dh[0])
+        lists = self._lists.get(k)
+        if lists is None:
+            lists = self._lists[k] = (self.poles[k].tolist(), self.residues[k].tolist(),
+                                      self.deflated[k].tolist())
+        poles, plain, deflated = lists
+        high = omega >= self.switch[k]
+        m = int(self.m[k]) if high else 0
+        s = 1j * omega
+        S0 = S1 = 0j
+        terms = slopes = 0.0
+        for lam, r in zip(poles, deflated if high else plain, strict=True):
+            q = 1.0 / (s - lam)
+            rq = r * q
+            S0 += rq
+            S1 -= rq * q  # d/ds
+            t = abs(rq)
+            terms += t
+            slopes += t * abs(q)
+        if m:  # L - D = s^-m S(s)
+            p = (-1j) ** m * omega ** -float(m)
+            S0, S1 = p * S0, p * (S1 - m * S0 / s)
+            terms, slopes = terms * abs(p), slopes * abs(p)
+        bound = (1.0 + self.condition[k]) * terms + self.condition[k] * self.norm[k] * slopes
+        if not _EPS * bound <= MODAL_RTOL * abs(S0 + self.d[k]):  # as derivatives
+            h, dh, _ = self._lu_loop(k).derivatives(np.array([omega]))
+            return complex(h[0]), complex(dh[0])
+        return S0 + float(self.d[k]), 1j * S1
+
     def derivatives(self, omega: np.ndarray, which: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(L, dL/dω, d²L/dω²)`` at ``omega`` [rad/s] of the loops ``which`` (small 1-D
@@ -338,20 +449,32 @@ class ModalLoops:
             z = np.zeros(w.shape, complex)
             return z + self.d[which], z, z
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            s, q, r, p = self._terms(w, which)
+            s = 1j * w
+            q = 1.0 / (s[:, None] - self.poles[which])
+            high = w >= self.switch[which]
+            deflated = bool(high.any())
+            r = np.where(high[:, None], self.deflated[which], self.residues[which]) \
+                if deflated else self.residues[which]
             rq = r * q
             S0 = rq.sum(1)
             rqq = rq * q
             S1 = -rqq.sum(1)  # d/ds
             S2 = 2.0 * (rqq * q).sum(1)
-            m = np.where(w >= self.switch[which], self.m[which], 0)
-            # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
-            L1 = p * (S1 - m * S0 / s)
-            L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
-            value = p * S0
-            aq, ap = np.abs(q), np.abs(p)
+            aq = np.abs(q)
             arq = np.abs(r) * aq
-            terms, slopes = arq.sum(1) * ap, (arq * aq).sum(1) * ap
+            terms, slopes = arq.sum(1), (arq * aq).sum(1)
+            if deflated:
+                m = np.where(high, self.m[which], 0)
+                p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+                # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
+                L1 = p * (S1 - m * S0 / s)
+                L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
+                value = p * S0
+                ap = np.abs(p)
+                terms *= ap
+                slopes *= ap
+            else:
+                L1, L2, value = S1, S2, S0
         out = (value + self.d[which], 1j * L1, -L2)
         bad = self._unreliable(value, terms, slopes, which, MODAL_RTOL)
         if bad.any():

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._loopmatrices import check_backlash_gain, closed_loop_poles, open_loop_matrices
+from ._loopmatrices import check_backlash_gain, closed_loop_poles, cut_matrices
 from ._modal import GRID_RTOL, ModalLoops
 from ._validation import UserInputError, check_number, check_real_array, json_ready
 from .configs import check_cut, cuts_for
@@ -372,33 +372,72 @@ def _log_grid(poles: np.ndarray) -> np.ndarray:
     return np.linspace(math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1)
 
 
+def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """:func:`_log_grid` of each row of ``poles`` ``(K, n)``, concatenated, and their sizes:
+    the same numbers (``numpy.linspace``'s ``start + j·step``, its last point ``stop``)."""
+    if not poles.shape[1]:
+        grids = [_log_grid(p) for p in poles]
+        return np.concatenate(grids), [g.size for g in grids]
+    mag = np.abs(poles)
+    top = mag.max(1)
+    nz = np.where(mag > 1e-9 * np.maximum(1.0, top)[:, None], mag, np.inf).min(1)
+    bounds = []
+    for t, z in zip(top.tolist(), nz.tolist(), strict=True):
+        lo = 1e-4 * (z if z < math.inf else 1.0)
+        hi = 1e3 * max(1.0, t)
+        bounds.append((math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1))
+    sizes = [b[2] for b in bounds]
+    first = np.repeat(np.cumsum([0, *sizes[:-1]]), sizes)
+    j = np.arange(first.size, dtype=float) - first
+    step = np.repeat([(b[1] - b[0]) / (b[2] - 1) for b in bounds], sizes)
+    lw = j * step + np.repeat([b[0] for b in bounds], sizes)
+    lw[np.cumsum(sizes) - 1] = [b[1] for b in bounds]
+    return lw, sizes
+
+
 def _grid(poles: np.ndarray) -> np.ndarray:
     """The crossing search's grid [rad/s] (:func:`_log_grid`)."""
     return np.exp(_log_grid(poles))
 
 
 def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.ndarray,
-            tol: np.ndarray, max_iter: int = 60) -> np.ndarray:
+            tol: np.ndarray, flat: np.ndarray, max_iter: int = 60) -> np.ndarray:
     """Roots of ``fun`` in the brackets ``[lo, hi]`` (``f_lo``: the sign of ``f`` at
-    ``lo``, the opposite one at ``hi``), all at once: Newton from ``x``, bisection where a
-    step would leave the bracket, until a step or the bracket is below ``tol`` (or
-    ``f = 0``).  ``fun(x, idx) -> (f, df/dx)`` at the points ``x`` of the roots ``idx``
-    still sought."""
+    ``lo``, the opposite one at ``hi``), all at once: Halley's step where ``f''`` is given,
+    else Newton's, from ``x``, bisection where a step would leave the bracket.
+
+    Until a step or the bracket is below ``tol`` (or ``f = 0``), or a step is below
+    ``1e-10``, or below ``min(√tol, 1e-7)`` when it is Halley's (cubic convergence: the
+    error after it is of the order of its cube), when a thousandth of the step before it
+    (quadratic convergence: of the order of its square times ``f''/(2f')``), or for the
+    roots ``flat`` (the extremum of a function whose value is what is sought: its error
+    is of the order of the square of that).  All relative to ``max(1, |x|)``.
+    ``fun(x, idx) -> (f, df/dx, d²f/dx²)`` at the points ``x`` of the roots ``idx`` still
+    sought (``d²f/dx²`` NaN where Newton's step is taken)."""
     lo, hi, x = lo.copy(), hi.copy(), x.copy()
+    quad = np.minimum(np.sqrt(tol), 1e-7)
+    first = np.minimum(tol, 1e-10)
+    prev = np.full(x.size, np.inf)  # the last step of each root (inf: none yet)
     live = np.arange(x.size)
     for _ in range(max_iter):
         xl = x[live]
-        f, fp = fun(xl, live)
+        f, fp, fpp = fun(xl, live)
         same = np.sign(f) == f_lo[live]
-        lo[live] = np.where(same, xl, lo[live])
-        hi[live] = np.where(same, hi[live], xl)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(f == 0, 0.0, f / fp)
-        scale = tol[live] * np.maximum(1.0, np.abs(xl))
-        done = (np.abs(step) <= scale) | (hi[live] - lo[live] <= scale)
-        xn = np.clip(xl - step, lo[live], hi[live])
-        bad = ~done & (~np.isfinite(xn) | (xn == lo[live]) | (xn == hi[live]))
-        x[live] = np.where(bad, 0.5 * (lo[live] + hi[live]), xn)
+        lo_l = lo[live] = np.where(same, xl, lo[live])
+        hi_l = hi[live] = np.where(same, hi[live], xl)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            newton = f / fp
+            halley = newton / (1.0 - 0.5 * newton * fpp / fp)
+            cubic = np.isfinite(halley)
+            step = np.where(f == 0, 0.0, np.where(cubic, halley, newton))
+        size = np.maximum(1.0, np.abs(xl))
+        a_step = np.abs(step)
+        done = (a_step <= first[live] * size) | (hi_l - lo_l <= tol[live] * size) | (
+            (a_step <= quad[live] * size) & (cubic | flat[live] | (a_step <= 1e-3 * prev[live])))
+        xn = np.clip(xl - step, lo_l, hi_l)
+        bad = ~done & (~np.isfinite(xn) | (xn == lo_l) | (xn == hi_l))
+        x[live] = np.where(bad, 0.5 * (lo_l + hi_l), xn)
+        prev[live] = np.where(bad, np.inf, a_step)
         live = live[~done]
         if not live.size:
             break
@@ -414,22 +453,22 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
 
     Each loop's grid spans 1e-4 times its smallest non-zero pole magnitude to 1e3 times the
     largest, 200 points a decade; sign changes of ``log|L|`` (gain crossings) and of
-    ``Im L`` with ``Re L < 0`` (phase crossings at -180°) are refined by Newton's method in
+    ``Im L`` with ``Re L < 0`` (phase crossings at -180°) are refined by Halley's method in
     ``log ω`` from the interpolated grid crossing, with bisection where a step would leave
-    the grid interval, to ``1e-14`` in ``log ω``.  A phase crossing at ω = 0 is reported
-    when ``L(0)`` is finite, real and negative.  The stability margin, the smallest
-    ``|1 + L|``, is searched between the grid minimum's neighbours on a dense sample (a
-    lightly damped resonance can leave a dip narrower than the grid) and refined from its
-    best point by the same iteration on ``d|1 + L|²/d log ω = 0`` (from the parabola through
-    the three best samples, to ``1e-10`` in ``log ω``; the sample's value where that is not
+    the grid interval (:func:`_newton`: to ``1e-14`` in ``log ω``, or a converged step
+    below ``1e-7``).  A phase crossing at ω = 0 is reported when ``L(0)`` is finite, real
+    and negative.  The stability margin, the smallest ``|1 + L|``, is searched between the
+    grid minimum's neighbours on a dense sample (a lightly damped resonance can leave a dip
+    narrower than the grid) and refined from its best point by Newton's method on
+    ``d|1 + L|²/d log ω = 0`` (from the parabola through the three best samples, to
+    ``1e-10`` in ``log ω`` or a step below ``1e-7``; the sample's value where that is not
     smaller).  All the loops at once: one evaluation of every ``L_k`` and its derivatives
-    per iteration (two to four iterations).
+    per iteration (mostly two); ``L`` at the roots from the last evaluation's Taylor
+    polynomial.
     """
     K = loops.K
-    log_grids = [_log_grid(loops.poles[k]) for k in range(K)]
-    sizes = [g.size for g in log_grids]
+    lw, sizes = _log_grids(loops.poles)
     start = np.cumsum([0, *sizes])
-    lw = np.concatenate(log_grids)
     w = np.exp(lw)
     which = np.repeat(np.arange(K), sizes)
     h = np.concatenate(loops.segments([w[start[k]:start[k + 1]] for k in range(K)],
@@ -479,7 +518,10 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     f_lo = np.concatenate([np.sign(f_grid), np.full(K, -1.0)])
     tol = np.where(kind == _SM, 1e-10, 1e-14)
 
-    def fun(x: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # L and its first two derivatives in log ω where each root was last evaluated
+    last = np.full((4, kind.size), np.nan, complex)  # x, L, dL/dx, d²L/dx²
+
+    def fun(x: np.ndarray, live: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         kd = kind[live]
         om = np.exp(x)
         L, dL, d2L = loops.derivatives(om, owner[live])
@@ -488,22 +530,37 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         absL = np.abs(L)
         z = 1 + L
         Lxx = Lx + om * om * d2L
+        last[:, live] = x, L, Lx, Lxx
         g1 = 2 * (z.conjugate() * Lx).real  # d|1 + L|²/d log ω
         g1 = np.where(np.abs(g1) <= 1e-14 * (z.real ** 2 + z.imag ** 2), 0.0, g1)  # flat
-        f = np.where(kd == _GAIN, np.log(absL), np.where(kd == _PHASE, L.imag / absL, g1))
-        fp = np.where(kd == _GAIN, u.real, np.where(
-            kd == _PHASE, (L.real / absL) * u.imag,
-            2 * (np.abs(Lx) ** 2 + (z.conjugate() * Lxx).real)))
-        return f, fp
+        du = Lxx / L - u * u  # d²log L/d(log ω)²
+        sin, cos = L.imag / absL, L.real / absL
+        gain = kd == _GAIN
+        f = np.where(gain, np.log(absL), np.where(kd == _PHASE, sin, g1))
+        fp = np.where(gain, u.real, np.where(
+            kd == _PHASE, cos * u.imag, 2 * (np.abs(Lx) ** 2 + (z.conjugate() * Lxx).real)))
+        fpp = np.where(gain, du.real, np.where(  # d² log|L|, d² sin(∠L); none for the margin
+            kd == _PHASE, cos * du.imag - sin * u.imag * u.imag, np.nan))
+        return f, fp, fpp
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.exp(_newton(fun, lo, hi, x0, f_lo, tol))
-    values = loops.response(roots, owner)
+        x_roots = _newton(fun, lo, hi, x0, f_lo, tol, kind == _SM)
+    roots = np.exp(x_roots)
+    # L at the roots: Taylor's from the last evaluation where the last step was below 1e-6
+    # (the remainder ~|d³L/dx³| step³/6, below 1e-18), evaluated again elsewhere
+    step = x_roots - last[0].real
+    values = last[1] + step * (last[2] + 0.5 * step * last[3])
+    again = np.flatnonzero(~(np.abs(step) <= 1e-6))
+    if again.size:
+        values[again] = loops.response(roots[again], owner[again])
+    # each loop's gain and phase crossings are contiguous (its grid's share of the grids)
+    cut = np.arange(K + 1)
+    b_gc, b_pc = np.searchsorted(which[i_gc], cut), g + np.searchsorted(which[i_pc], cut)
+    pm_all = (np.degrees(np.angle(values[:g])) + 180.0 + 180.0) % 360.0 - 180.0
     out = []
     for k in range(K):
-        mine = owner == k
-        gc, pc = roots[mine & (kind == _GAIN)], roots[mine & (kind == _PHASE)]
-        h_gc, h_pc = values[mine & (kind == _GAIN)], values[mine & (kind == _PHASE)]
+        gc, pc = roots[b_gc[k]:b_gc[k + 1]], roots[b_pc[k]:b_pc[k + 1]]
+        h_pc = values[b_pc[k]:b_pc[k + 1]]
         i_sm = idx.size + k
         refined = abs(1 + complex(values[i_sm]))
         sample = math.sqrt(min(dist2[k_min[k]], fine_d2[k, j[k]]))
@@ -514,13 +571,14 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         dc, dc_next = h[start[k]], h[min(start[k] + 200, start[k + 1] - 1)]
         dc_pc = bool(dc.real < 0 and abs(dc.imag) < 1e-6 * abs(dc)
                      and abs(dc_next - dc) < 1e-3 * abs(dc))
-        wpc = np.concatenate([[0.0] if dc_pc else [], pc])
-        lpc = np.abs(np.concatenate([[dc] if dc_pc else [], h_pc]))
-        pm = (np.degrees(np.angle(h_gc)) + 180.0 + 180.0) % 360.0 - 180.0
+        if dc_pc:
+            wpc, lpc = np.concatenate([[0.0], pc]), np.abs(np.concatenate([[dc], h_pc]))
+        else:
+            wpc, lpc = pc, np.abs(h_pc)
         with np.errstate(divide="ignore"):  # |L| = 0 at a crossing: any gain keeps it
             gm = 1.0 / lpc if lpc.size else lpc
-        out.append({"omega_pc": wpc, "gm": gm, "omega_gc": gc, "pm_deg": pm,
-                    "sm": float(sm), "omega_sm": w_sm})
+        out.append({"omega_pc": wpc, "gm": gm, "omega_gc": gc,
+                    "pm_deg": pm_all[b_gc[k]:b_gc[k + 1]], "sm": float(sm), "omega_sm": w_sm})
     return out
 
 
@@ -535,6 +593,7 @@ def _margins_from(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
         by_order.setdefault(sys[0].shape[0], []).append(i)
     for members in by_order.values():
         loops = ModalLoops([systems[i] for i in members])
+        loops.remember()  # a study point's limit-cycle search reuses its backlash cut's
         for k, (i, c) in enumerate(zip(members, _crossings_of(loops), strict=True)):
             out[i] = _margins_record(c, loops.poles[k], verdicts[i], config, cuts[i], Gb)
     return [m for m in out if m is not None]
@@ -542,15 +601,17 @@ def _margins_from(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 
 def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdict,
                     config: str, cut: str, Gb: float) -> Margins:
-    gm_all, wpc_all, pm_all, wgc_all = c["gm"], c["omega_pc"], c["pm_deg"], c["omega_gc"]
-    if gm_all.size:
-        i = int(np.argmin(np.abs(np.log(gm_all))))
-        gm, omega_pc = float(gm_all[i]), float(wpc_all[i])
+    gm_all, wpc_all, pm_all, wgc_all = (tuple(c[k].tolist()) for k in
+                                        ("gm", "omega_pc", "pm_deg", "omega_gc"))
+    if gm_all:  # the crossing nearest 1 in dB (the first of equals, as numpy's argmin)
+        i = min(range(len(gm_all)), key=lambda i: abs(math.log(gm_all[i]))
+                if gm_all[i] > 0 else math.inf)
+        gm, omega_pc = gm_all[i], wpc_all[i]
     else:
         gm, omega_pc = math.inf, math.nan
-    if pm_all.size:
-        j = int(np.argmin(np.abs(pm_all)))
-        pm, omega_gc = float(pm_all[j]), float(wgc_all[j])
+    if pm_all:
+        j = min(range(len(pm_all)), key=lambda j: abs(pm_all[j]))
+        pm, omega_gc = pm_all[j], wgc_all[j]
     else:
         pm, omega_gc = math.inf, math.nan
     gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
@@ -558,8 +619,7 @@ def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdic
     return Margins(
         config=config, cut=cut, Gb=Gb, gm=gm, gm_db=gm_db, omega_pc=omega_pc, pm_deg=pm,
         omega_gc=omega_gc, sm=c["sm"], omega_sm=c["omega_sm"],
-        crossings=Crossings(gm=tuple(gm_all.tolist()), omega_pc=tuple(wpc_all.tolist()),
-                            pm_deg=tuple(pm_all.tolist()), omega_gc=tuple(wgc_all.tolist())),
+        crossings=Crossings(gm=gm_all, omega_pc=wpc_all, pm_deg=pm_all, omega_gc=wgc_all),
         verdict=v.verdict, max_real_pole=v.max_real_pole,
         open_loop_unstable_poles=int(np.sum(ol_poles.real > tol)),
     )
@@ -670,5 +730,5 @@ def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
             "is the gap: the motor turns freely and the loops through the backlash are zero, "
             "without margins; closed_loop_poles takes any Gb >= 0)")
     v = verdict(closed_loop_poles(params, config, Gb))
-    systems = [open_loop_matrices(params, config, cut, Gb, with_gain=True) for cut in chosen]
+    systems = cut_matrices(params, config, chosen, Gb, with_gain=True)
     return tuple(_margins_from(systems, [v] * len(chosen), config, list(chosen), Gb))
