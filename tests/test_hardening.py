@@ -283,7 +283,8 @@ _POOL = pytest.mark.skipif(not sys.platform.startswith("linux") or _cpus() < 2,
 
 def _study_with_workers():
     """A study on a pool of 2, started in its own process group, once its workers exist."""
-    p = cli_subprocess(["study", "--vary", "KposMIL=1e5:3e5:400", "--workers", "2"],
+    # long enough (about 20 s on the pool) that the signal arrives while it runs
+    p = cli_subprocess(["study", "--vary", "KposMIL=1e5:3e5:20000", "--workers", "2"],
                        start_new_session=True)
     for _ in range(200):  # the resource tracker and two workers
         if len(_children(p.pid)) >= 3:
