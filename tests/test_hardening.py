@@ -292,7 +292,9 @@ def _study_with_workers():
         time.sleep(0.05)
     kids = _children(p.pid)
     assert len(kids) >= 3, "the pool did not start"
-    time.sleep(1.0)
+    # past the moment the parent ignores SIGINT while it spawns the workers (a loaded
+    # machine can stretch it beyond a second)
+    time.sleep(3.0)
     return p, kids
 
 
@@ -308,7 +310,12 @@ def _none_left(kids, seconds=5.0):
 def test_sigterm_and_sigint_end_a_study_and_its_workers(sig, status):
     p, kids = _study_with_workers()
     os.killpg(p.pid, sig) if sig == signal.SIGINT else p.send_signal(sig)  # Ctrl-C: the group
-    out, err = p.communicate(timeout=30)
+    try:
+        out, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:  # end it, pipes closed, before failing
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        raise
     assert p.returncode == status and one_line(err), err
     assert ("interrupted" if sig == signal.SIGINT else "terminated") in err
     assert _none_left(kids) == []
