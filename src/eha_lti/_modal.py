@@ -492,10 +492,20 @@ class _Resolvent:
         self.A, self.b, self.c = A, B[:, 0].astype(complex), C[0].astype(complex)
         self.d = float(D[0, 0])
         self.n = A.shape[0]
-        self.poles = np.linalg.eigvals(A) if self.n else np.zeros(0, complex)
+        self._poles: np.ndarray | None = None
+        self._minus_A = (-A).astype(complex)
+        self._diagonal = np.arange(self.n)
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A`` [1/s] (computed when first asked for)."""
+        if self._poles is None:
+            self._poles = np.linalg.eigvals(self.A) if self.n else np.zeros(0, complex)
+        return self._poles
 
     def _solves(self, w: np.ndarray, k: int) -> list[np.ndarray]:
-        M = 1j * w.reshape(-1, 1, 1) * np.eye(self.n) - self.A
+        M = np.repeat(self._minus_A[None], w.size, axis=0)  # jωI - A
+        M[:, self._diagonal, self._diagonal] += 1j * w[:, None]
         x = np.broadcast_to(self.b, (w.size, self.n))
         out = []
         for _ in range(k):
