@@ -100,6 +100,9 @@ _SERIES_LIMIT = 2.0
 # Amplitudes evaluated per block: five scratch arrays of 2**16 floats (2.5 MB) are reused from
 # block to block instead of allocating full-length temporaries (benchmarks/run.py, case 1).
 _BLOCK = 1 << 16
+# Up to this many amplitudes, one at a time on floats (:func:`_backlash_one`): the arrays'
+# fixed cost exceeds the arithmetic.
+_FEW = 8
 
 
 def _psi_minus_sin_series(psi: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -133,10 +136,11 @@ def _backlash_into(theta: npt.NDArray[np.float64], b: float, k: float,
             imag[...] = 0.0
         return
     c_imag = 4.0 * k / math.pi
-    if n == 1:  # one amplitude (a refinement's step): the same operations on floats
-        real[0], im = _backlash_one(float(theta[0]), b, k, c_imag)
-        if imag is not None:
-            imag[0] = im
+    if n <= _FEW:  # a refinement's few amplitudes: the same operations on floats
+        for i, t in enumerate(theta.tolist()):
+            real[i], im = _backlash_one(t, b, k, c_imag)
+            if imag is not None:
+                imag[i] = im
         return
     m = min(n, _BLOCK)
     scratch = np.empty((5, m))
