@@ -9,7 +9,6 @@ the rows (exact equality, columns, CSV).
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -354,7 +353,7 @@ def _simulation_columns(params: EHAParameters, task: PointTask) -> dict[str, Any
 def evaluate_point(task: PointTask, index: int, values: tuple) -> dict[str, Any]:
     row = blank_row(task, index, values)
     try:
-        params = dataclasses.replace(task.base, **dict(zip(task.names, values, strict=True)))
+        params = task.base.replace(**dict(zip(task.names, values, strict=True)))
         row.update(_linear_columns(params, task.config, task.cuts))
         if task.limit_cycles:
             row.update(_limit_cycle_columns(params, task))

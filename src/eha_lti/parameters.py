@@ -15,6 +15,7 @@ References
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -401,6 +402,34 @@ class EHAParameters:
             from .io import write_atomic
 
             write_atomic(Path(path), out)
+        return out
+
+    def replace(self, **changes: Any) -> EHAParameters:
+        """``dataclasses.replace(self, **changes)``, only the changed fields checked (the
+        others were when ``self`` was made): a study's point changes two or three of them.
+
+        Raises
+        ------
+        UserInputError
+            An unknown field name (with the closest names) or a value out of its range,
+            as ``EHAParameters(...)`` says it.
+
+        Examples
+        --------
+        >>> from eha_lti import EHAParameters
+        >>> p = EHAParameters().replace(Kinner=0.5)
+        >>> p.Kinner, p == EHAParameters(Kinner=0.5)
+        (0.5, True)
+        >>> EHAParameters().replace(Kiner=0.5)  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+            ...
+        eha_lti.UserInputError: parameter: unknown parameter 'Kiner'...
+        """
+        out = copy.copy(self)
+        for name, value in changes.items():
+            f = _FIELDS.get(name) or parameter_field(name)
+            _check_field(f, value)
+            object.__setattr__(out, name, value)
         return out
 
     def readings(self) -> dict[str, Any]:
