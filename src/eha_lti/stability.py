@@ -381,18 +381,19 @@ def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
     mag = np.abs(poles)
     top = mag.max(1)
     nz = np.where(mag > 1e-9 * np.maximum(1.0, top)[:, None], mag, np.inf).min(1)
-    bounds = []
+    grids, sizes = [], []
     for t, z in zip(top.tolist(), nz.tolist(), strict=True):
         lo = 1e-4 * (z if z < math.inf else 1.0)
         hi = 1e3 * max(1.0, t)
-        bounds.append((math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1))
-    sizes = [b[2] for b in bounds]
-    first = np.repeat(np.cumsum([0, *sizes[:-1]]), sizes)
-    j = np.arange(first.size, dtype=float) - first
-    step = np.repeat([(b[1] - b[0]) / (b[2] - 1) for b in bounds], sizes)
-    lw = j * step + np.repeat([b[0] for b in bounds], sizes)
-    lw[np.cumsum(sizes) - 1] = [b[1] for b in bounds]
-    return lw, sizes
+        size = int(200 * math.log10(hi / lo)) + 1
+        start, stop = math.log(lo), math.log(hi)
+        g = np.arange(size, dtype=float)
+        g *= (stop - start) / (size - 1)
+        g += start
+        g[-1] = stop
+        grids.append(g)
+        sizes.append(size)
+    return np.concatenate(grids), sizes
 
 
 def _grid(poles: np.ndarray) -> np.ndarray:
