@@ -100,6 +100,14 @@ def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
     return np.exp2(e)
 
 
+_UNIT_POWERS = (-1j) ** np.arange(64)  # (-j)^m, as numpy's power gives it
+
+
+def _unit_powers(m: np.ndarray) -> np.ndarray:
+    """``(-1j) ** m`` for integers ``0 <= m``, the same numbers from a table."""
+    return _UNIT_POWERS[m] if m.size and int(m.max()) < _UNIT_POWERS.size else (-1j) ** m
+
+
 def _zero_markov_counts(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Per loop, the number ``m`` of leading Markov parameters ``c A^k b`` that are exactly
     zero by structure (``|c| |A|^k |b| = 0``), at most ``n - 1``; ``A`` stacked ``(K, n, n)``.
@@ -261,13 +269,21 @@ class ModalLoops:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(s, q = 1/(s - λ), the weights r, s^-m)`` per frequency, the form chosen."""
         s = 1j * w
-        q = 1.0 / (s[:, None] - self.poles[which])
-        high = w >= self.switch[which]
+        if self.K == 1:  # one loop: its arrays broadcast, not gathered
+            poles, plain, deflated, m_k = (self.poles[0], self.residues[0], self.deflated[0],
+                                           self.m[0])
+            switch = self.switch[0]
+        else:
+            poles, plain, deflated, m_k = (self.poles[which], self.residues[which],
+                                           self.deflated[which], self.m[which])
+            switch = self.switch[which]
+        q = 1.0 / (s[:, None] - poles)
+        high = w >= switch
         if not high.any():  # the partial fractions throughout
-            return s, q, self.residues[which], np.ones(w.size)
-        r = np.where(high[:, None], self.deflated[which], self.residues[which])
-        m = np.where(high, self.m[which], 0)
-        p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+            return s, q, np.broadcast_to(plain, q.shape), np.ones(w.size)
+        r = np.where(high[:, None], deflated, plain)
+        m = np.where(high, m_k, 0)
+        p = _unit_powers(m) * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
         return s, q, r, p
 
     def _unreliable(self, value: np.ndarray, terms: np.ndarray, slopes: np.ndarray,
@@ -465,7 +481,7 @@ class ModalLoops:
             terms, slopes = arq.sum(1), (arq * aq).sum(1)
             if deflated:
                 m = np.where(high, self.m[which], 0)
-                p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+                p = _unit_powers(m) * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
                 # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
                 L1 = p * (S1 - m * S0 / s)
                 L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
