@@ -53,6 +53,7 @@ References
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -946,7 +947,7 @@ def _cycle_at(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         roots = np.zeros((3, 0), complex)
     cyc = roots[0]
     # critical_root_real_parts: the critical root at N(A(1 ± ε)), the other roots at N(A)
-    crit = [int(np.argmin(np.abs(r - 1j * om))) for r in roots]
+    crit = np.argmin(np.abs(roots - 1j * om), axis=1).tolist()
     re_up, re_down = float(roots[1, crit[1]].real), float(roots[2, crit[2]].real)
     rest = np.delete(cyc, crit[0])
     rest = rest[np.abs(rest + 1j * om) > 1e-6 * max(om, 1.0)]  # drop the conjugate
@@ -1193,9 +1194,17 @@ def _default_grids(params: EHAParameters, poles: np.ndarray,
     (increasing, finite and > 0 by construction: :func:`find_limit_cycles`' checks hold)."""
     poles = np.abs(poles)
     hi = 1e2 * max(1.0, float(poles.max()))
-    A = params.b * (1.0 + np.logspace(-8, 4, n_amplitudes))
+    A = params.b * _amplitude_steps(n_amplitudes)
     w = np.logspace(-2, math.log10(hi), n_omega)
     return A, w
+
+
+@functools.lru_cache(maxsize=8)
+def _amplitude_steps(n_amplitudes: int) -> np.ndarray:
+    """``1 + numpy.logspace(-8, 4, n_amplitudes)``: the default amplitudes over ``b``."""
+    steps = 1.0 + np.logspace(-8, 4, n_amplitudes)
+    steps.setflags(write=False)
+    return steps
 
 
 #: The signal at each cut of the nonlinearities, and its unit.
