@@ -616,13 +616,13 @@ def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdic
     else:
         pm, omega_gc = math.inf, math.nan
     gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(ol_poles)))) if ol_poles.size else 0.0
+    tol = 1e-9 * max(1.0, float(np.abs(ol_poles).max())) if ol_poles.size else 0.0
     return Margins(
         config=config, cut=cut, Gb=Gb, gm=gm, gm_db=gm_db, omega_pc=omega_pc, pm_deg=pm,
         omega_gc=omega_gc, sm=c["sm"], omega_sm=c["omega_sm"],
         crossings=Crossings(gm=gm_all, omega_pc=wpc_all, pm_deg=pm_all, omega_gc=wgc_all),
         verdict=v.verdict, max_real_pole=v.max_real_pole,
-        open_loop_unstable_poles=int(np.sum(ol_poles.real > tol)),
+        open_loop_unstable_poles=int(np.count_nonzero(ol_poles.real > tol)),
     )
 
 
