@@ -360,8 +360,16 @@ class ModalLoops:
                         wp = w[part]
                         h[part], terms[part], slopes[part] = self._sum(
                             k, self._basis(k, wp), wp, weights, m)
-        bad = np.flatnonzero(self._unreliable(h, terms, slopes, k, rtol))
         h += self.d[k]
+        # the rounding bound of _unreliable, in place on the sums
+        with np.errstate(invalid="ignore"):  # κ = inf (no modal form) on zero sums: NaN, LU
+            terms *= 1.0 + self.condition[k]
+            slopes *= self.condition[k] * self.norm[k]
+            terms += slopes
+            terms *= _EPS
+        size = np.abs(h)
+        size *= rtol
+        bad = np.flatnonzero(~(terms <= size))
         if bad.size:
             h[bad] = self._lu_loop(k).response(w[bad])
         return h
