@@ -620,6 +620,11 @@ def df_validity(L: Any, nonlinearity: Any, amplitude: float, omega: float, *,
     return _validity(h, n_a, gap, cyc, omega, max_order, filter_threshold)
 
 
+def _without(roots: np.ndarray, i: int) -> np.ndarray:
+    """``numpy.delete(roots, i)`` of a 1-D array (without its generic index handling)."""
+    return np.concatenate((roots[:i], roots[i + 1:]))
+
+
 def _validity(h: np.ndarray, n_a: complex, gap: np.ndarray, cyc: np.ndarray, omega: float,
               max_order: int, filter_threshold: float, critical: int | None = None
               ) -> DFValidity:
@@ -636,14 +641,14 @@ def _validity(h: np.ndarray, n_a: complex, gap: np.ndarray, cyc: np.ndarray, ome
                    int(np.count_nonzero(a_cyc <= tol_cyc)))
     # the critical root (and its mirror when the loop is real), then the structural ones
     if cyc.size:
-        rest = np.delete(cyc, int(np.argmin(np.abs(cyc - 1j * omega)))
-                         if critical is None else critical)
+        rest = _without(cyc, int(np.argmin(np.abs(cyc - 1j * omega)))
+                        if critical is None else critical)
     else:
         rest = cyc
     if abs(n_a.imag) <= 1e-12 * abs(n_a) and rest.size:
         j = int(np.argmin(np.abs(rest + 1j * omega)))
         if abs(rest[j] + 1j * omega) <= 1e-6 * max(omega, 1.0):
-            rest = np.delete(rest, j)
+            rest = _without(rest, j)
     if n_struct:
         order = np.argsort(np.abs(rest))
         neutral, live = rest[order[:n_struct]], rest[order[n_struct:]]
@@ -949,7 +954,7 @@ def _cycle_at(system: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     # critical_root_real_parts: the critical root at N(A(1 ± ε)), the other roots at N(A)
     crit = np.argmin(np.abs(roots - 1j * om), axis=1).tolist()
     re_up, re_down = float(roots[1, crit[1]].real), float(roots[2, crit[2]].real)
-    rest = np.delete(cyc, crit[0])
+    rest = _without(cyc, crit[0])
     rest = rest[np.abs(rest + 1j * om) > 1e-6 * max(om, 1.0)]  # drop the conjugate
     others = float(rest.real.max()) if rest.size else -math.inf
     frozen = bool(re_up < 0 < re_down)
