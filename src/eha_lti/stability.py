@@ -447,6 +447,8 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
 
 _GAIN, _PHASE, _SM = 0, 1, 2
 _SM_SAMPLES = 65  # the stability margin's dense sample between the grid's neighbours
+_SM_STEPS = np.linspace(0.0, 1.0, _SM_SAMPLES)  # its positions between them
+_SM_STEPS.setflags(write=False)
 
 
 def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
@@ -488,8 +490,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
                       for k in range(K)])
     ka = np.maximum(k_min - 1, start[:-1])
     kb = np.minimum(k_min + 1, start[1:] - 1)
-    t = np.linspace(0.0, 1.0, _SM_SAMPLES)
-    fine = lw[ka][:, None] + t * (lw[kb] - lw[ka])[:, None]  # (K, samples)
+    fine = lw[ka][:, None] + _SM_STEPS * (lw[kb] - lw[ka])[:, None]  # (K, samples)
     fine_h = loops.response(np.exp(fine.ravel()), np.repeat(np.arange(K), _SM_SAMPLES))
     fine_d2 = (np.abs(1 + fine_h) ** 2).reshape(K, _SM_SAMPLES)
     j = np.argmin(fine_d2, axis=1)
