@@ -387,6 +387,8 @@ class ModalLoops:
         if self.n == 0:
             return self.d[which].astype(complex)
         if w.size > _GATHER:  # long grids: loop by loop
+            if self.K == 1:
+                return self._loop_response(0, w, rtol)
             h = np.empty(w.size, complex)
             for k in np.unique(which):
                 sel = np.flatnonzero(which == k)
