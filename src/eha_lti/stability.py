@@ -560,13 +560,14 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     b_gc, b_pc = np.searchsorted(which[i_gc], cut), g + np.searchsorted(which[i_pc], cut)
     pm_all = (np.degrees(np.angle(values[:g])) + 180.0 + 180.0) % 360.0 - 180.0
     out = []
+    grid_min, fine_min = dist2[k_min].tolist(), fine_d2[rows, j].tolist()
     for k in range(K):
         gc, pc = roots[b_gc[k]:b_gc[k + 1]], roots[b_pc[k]:b_pc[k + 1]]
         h_pc = values[b_pc[k]:b_pc[k + 1]]
         i_sm = idx.size + k
         refined = abs(1 + complex(values[i_sm]))
-        sample = math.sqrt(min(dist2[k_min[k]], fine_d2[k, j[k]]))
-        w_sample = float(w[k_min[k]]) if dist2[k_min[k]] <= fine_d2[k, j[k]] \
+        sample = math.sqrt(min(grid_min[k], fine_min[k]))
+        w_sample = float(w[k_min[k]]) if grid_min[k] <= fine_min[k] \
             else float(math.exp(fine[k, j[k]]))
         w_sm, sm = (float(roots[i_sm]), refined) if refined < sample else (w_sample, sample)
         # A finite, real, negative L(0): the phase sits at -180° at DC.
