@@ -88,9 +88,12 @@ def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
     M = np.abs(A)
     M[..., np.arange(n), np.arange(n)] = 0.0
     e = np.zeros(A.shape[:-1])
-    for _ in range(sweeps):
-        d = np.exp2(e)
-        S = M * (d[..., None, :] / d[..., :, None])
+    for sweep in range(sweeps):
+        if sweep:
+            d = np.exp2(e)
+            S = M * (d[..., None, :] / d[..., :, None])
+        else:  # d = 1: the scaled sums are M's own
+            S = M
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.round(0.35 * np.log2(S.sum(-1) / S.sum(-2)))
         step[~np.isfinite(step)] = 0.0
