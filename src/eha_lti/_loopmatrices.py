@@ -396,11 +396,14 @@ def _cut_cached(params: EHAParameters, config: str, cut: str, Gb: float
     t = _cut_template(base, config, cut)
     nu, ny = t.u_keep.size, t.y_keep.size
     B2 = np.zeros((n, nu + t.D_added.shape[1]))
-    B2[:, :nu] = B[:, t.u_keep]
     C2 = np.zeros((ny + t.D_added.shape[0], n))
-    C2[:ny] = C[t.y_keep]
     D2 = np.zeros((ny + t.D_added.shape[0], nu + t.D_added.shape[1]))
-    D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
+    if nu == B.shape[1] and ny == C.shape[0]:  # every input and output kept, in order
+        B2[:, :nu], C2[:ny], D2[:ny, :nu] = B, C, D
+    else:
+        B2[:, :nu] = B[:, t.u_keep]
+        C2[:ny] = C[t.y_keep]
+        D2[:ny, :nu] = D[t.y_keep[:, None], t.u_keep]
     D2[ny:, nu:] = t.D_added
     out = _blockalgebra.close(A, B2, C2, D2, *t.structure)
     for m in out:
