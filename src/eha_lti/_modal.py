@@ -88,9 +88,12 @@ def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
     M = np.abs(A)
     M[..., np.arange(n), np.arange(n)] = 0.0
     e = np.zeros(A.shape[:-1])
-    for _ in range(sweeps):
-        d = np.exp2(e)
-        S = M * (d[..., None, :] / d[..., :, None])
+    for sweep in range(sweeps):
+        if sweep:
+            d = np.exp2(e)
+            S = M * (d[..., None, :] / d[..., :, None])
+        else:  # d = 1: the scaled sums are M's own
+            S = M
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.round(0.35 * np.log2(S.sum(-1) / S.sum(-2)))
         step[~np.isfinite(step)] = 0.0
@@ -98,6 +101,14 @@ def balancing(A: np.ndarray, sweeps: int = 2) -> np.ndarray:
             break
         e += step
     return np.exp2(e)
+
+
+_UNIT_POWERS = (-1j) ** np.arange(64)  # (-j)^m, as numpy's power gives it
+
+
+def _unit_powers(m: np.ndarray) -> np.ndarray:
+    """``(-1j) ** m`` for integers ``0 <= m``, the same numbers from a table."""
+    return _UNIT_POWERS[m] if m.size and int(m.max()) < _UNIT_POWERS.size else (-1j) ** m
 
 
 def _zero_markov_counts(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -261,13 +272,21 @@ class ModalLoops:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(s, q = 1/(s - λ), the weights r, s^-m)`` per frequency, the form chosen."""
         s = 1j * w
-        q = 1.0 / (s[:, None] - self.poles[which])
-        high = w >= self.switch[which]
+        if self.K == 1:  # one loop: its arrays broadcast, not gathered
+            poles, plain, deflated, m_k = (self.poles[0], self.residues[0], self.deflated[0],
+                                           self.m[0])
+            switch = self.switch[0]
+        else:
+            poles, plain, deflated, m_k = (self.poles[which], self.residues[which],
+                                           self.deflated[which], self.m[which])
+            switch = self.switch[which]
+        q = 1.0 / (s[:, None] - poles)
+        high = w >= switch
         if not high.any():  # the partial fractions throughout
-            return s, q, self.residues[which], np.ones(w.size)
-        r = np.where(high[:, None], self.deflated[which], self.residues[which])
-        m = np.where(high, self.m[which], 0)
-        p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+            return s, q, np.broadcast_to(plain, q.shape), np.ones(w.size)
+        r = np.where(high[:, None], deflated, plain)
+        m = np.where(high, m_k, 0)
+        p = _unit_powers(m) * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
         return s, q, r, p
 
     def _unreliable(self, value: np.ndarray, terms: np.ndarray, slopes: np.ndarray,
@@ -344,8 +363,16 @@ class ModalLoops:
                         wp = w[part]
                         h[part], terms[part], slopes[part] = self._sum(
                             k, self._basis(k, wp), wp, weights, m)
-        bad = np.flatnonzero(self._unreliable(h, terms, slopes, k, rtol))
         h += self.d[k]
+        # the rounding bound of _unreliable, in place on the sums
+        with np.errstate(invalid="ignore"):  # κ = inf (no modal form) on zero sums: NaN, LU
+            terms *= 1.0 + self.condition[k]
+            slopes *= self.condition[k] * self.norm[k]
+            terms += slopes
+            terms *= _EPS
+        size = np.abs(h)
+        size *= rtol
+        bad = np.flatnonzero(~(terms <= size))
         if bad.size:
             h[bad] = self._lu_loop(k).response(w[bad])
         return h
@@ -363,6 +390,8 @@ class ModalLoops:
         if self.n == 0:
             return self.d[which].astype(complex)
         if w.size > _GATHER:  # long grids: loop by loop
+            if self.K == 1:
+                return self._loop_response(0, w, rtol)
             h = np.empty(w.size, complex)
             for k in np.unique(which):
                 sel = np.flatnonzero(which == k)
@@ -465,7 +494,7 @@ class ModalLoops:
             terms, slopes = arq.sum(1), (arq * aq).sum(1)
             if deflated:
                 m = np.where(high, self.m[which], 0)
-                p = (-1j) ** m * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
+                p = _unit_powers(m) * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
                 # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
                 L1 = p * (S1 - m * S0 / s)
                 L2 = p * (S2 - 2 * m * S1 / s + m * (m + 1) * S0 / (s * s))
@@ -492,10 +521,20 @@ class _Resolvent:
         self.A, self.b, self.c = A, B[:, 0].astype(complex), C[0].astype(complex)
         self.d = float(D[0, 0])
         self.n = A.shape[0]
-        self.poles = np.linalg.eigvals(A) if self.n else np.zeros(0, complex)
+        self._poles: np.ndarray | None = None
+        self._minus_A = (-A).astype(complex)
+        self._diagonal = np.arange(self.n)
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``A`` [1/s] (computed when first asked for)."""
+        if self._poles is None:
+            self._poles = np.linalg.eigvals(self.A) if self.n else np.zeros(0, complex)
+        return self._poles
 
     def _solves(self, w: np.ndarray, k: int) -> list[np.ndarray]:
-        M = 1j * w.reshape(-1, 1, 1) * np.eye(self.n) - self.A
+        M = np.repeat(self._minus_A[None], w.size, axis=0)  # jωI - A
+        M[:, self._diagonal, self._diagonal] += 1j * w[:, None]
         x = np.broadcast_to(self.b, (w.size, self.n))
         out = []
         for _ in range(k):

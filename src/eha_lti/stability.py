@@ -381,18 +381,19 @@ def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
     mag = np.abs(poles)
     top = mag.max(1)
     nz = np.where(mag > 1e-9 * np.maximum(1.0, top)[:, None], mag, np.inf).min(1)
-    bounds = []
+    grids, sizes = [], []
     for t, z in zip(top.tolist(), nz.tolist(), strict=True):
         lo = 1e-4 * (z if z < math.inf else 1.0)
         hi = 1e3 * max(1.0, t)
-        bounds.append((math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1))
-    sizes = [b[2] for b in bounds]
-    first = np.repeat(np.cumsum([0, *sizes[:-1]]), sizes)
-    j = np.arange(first.size, dtype=float) - first
-    step = np.repeat([(b[1] - b[0]) / (b[2] - 1) for b in bounds], sizes)
-    lw = j * step + np.repeat([b[0] for b in bounds], sizes)
-    lw[np.cumsum(sizes) - 1] = [b[1] for b in bounds]
-    return lw, sizes
+        size = int(200 * math.log10(hi / lo)) + 1
+        start, stop = math.log(lo), math.log(hi)
+        g = np.arange(size, dtype=float)
+        g *= (stop - start) / (size - 1)
+        g += start
+        g[-1] = stop
+        grids.append(g)
+        sizes.append(size)
+    return np.concatenate(grids), sizes
 
 
 def _grid(poles: np.ndarray) -> np.ndarray:
@@ -446,6 +447,8 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
 
 _GAIN, _PHASE, _SM = 0, 1, 2
 _SM_SAMPLES = 65  # the stability margin's dense sample between the grid's neighbours
+_SM_STEPS = np.linspace(0.0, 1.0, _SM_SAMPLES)  # its positions between them
+_SM_STEPS.setflags(write=False)
 
 
 def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
@@ -487,8 +490,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
                       for k in range(K)])
     ka = np.maximum(k_min - 1, start[:-1])
     kb = np.minimum(k_min + 1, start[1:] - 1)
-    t = np.linspace(0.0, 1.0, _SM_SAMPLES)
-    fine = lw[ka][:, None] + t * (lw[kb] - lw[ka])[:, None]  # (K, samples)
+    fine = lw[ka][:, None] + _SM_STEPS * (lw[kb] - lw[ka])[:, None]  # (K, samples)
     fine_h = loops.response(np.exp(fine.ravel()), np.repeat(np.arange(K), _SM_SAMPLES))
     fine_d2 = (np.abs(1 + fine_h) ** 2).reshape(K, _SM_SAMPLES)
     j = np.argmin(fine_d2, axis=1)
@@ -558,13 +560,14 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     b_gc, b_pc = np.searchsorted(which[i_gc], cut), g + np.searchsorted(which[i_pc], cut)
     pm_all = (np.degrees(np.angle(values[:g])) + 180.0 + 180.0) % 360.0 - 180.0
     out = []
+    grid_min, fine_min = dist2[k_min].tolist(), fine_d2[rows, j].tolist()
     for k in range(K):
         gc, pc = roots[b_gc[k]:b_gc[k + 1]], roots[b_pc[k]:b_pc[k + 1]]
         h_pc = values[b_pc[k]:b_pc[k + 1]]
         i_sm = idx.size + k
         refined = abs(1 + complex(values[i_sm]))
-        sample = math.sqrt(min(dist2[k_min[k]], fine_d2[k, j[k]]))
-        w_sample = float(w[k_min[k]]) if dist2[k_min[k]] <= fine_d2[k, j[k]] \
+        sample = math.sqrt(min(grid_min[k], fine_min[k]))
+        w_sample = float(w[k_min[k]]) if grid_min[k] <= fine_min[k] \
             else float(math.exp(fine[k, j[k]]))
         w_sm, sm = (float(roots[i_sm]), refined) if refined < sample else (w_sample, sample)
         # A finite, real, negative L(0): the phase sits at -180° at DC.
@@ -615,13 +618,13 @@ def _margins_record(c: dict[str, Any], ol_poles: np.ndarray, v: ClosedLoopVerdic
     else:
         pm, omega_gc = math.inf, math.nan
     gm_db = 20 * math.log10(gm) if gm > 0 else -math.inf
-    tol = 1e-9 * max(1.0, float(np.max(np.abs(ol_poles)))) if ol_poles.size else 0.0
+    tol = 1e-9 * max(1.0, float(np.abs(ol_poles).max())) if ol_poles.size else 0.0
     return Margins(
         config=config, cut=cut, Gb=Gb, gm=gm, gm_db=gm_db, omega_pc=omega_pc, pm_deg=pm,
         omega_gc=omega_gc, sm=c["sm"], omega_sm=c["omega_sm"],
         crossings=Crossings(gm=gm_all, omega_pc=wpc_all, pm_deg=pm_all, omega_gc=wgc_all),
         verdict=v.verdict, max_real_pole=v.max_real_pole,
-        open_loop_unstable_poles=int(np.sum(ol_poles.real > tol)),
+        open_loop_unstable_poles=int(np.count_nonzero(ol_poles.real > tol)),
     )
 
 
