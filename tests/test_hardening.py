@@ -284,8 +284,10 @@ _POOL = pytest.mark.skipif(not sys.platform.startswith("linux") or _cpus() < 2,
 def _study_with_workers():
     """A study on a pool of 2, started in its own process group, once its workers exist."""
     # long enough (about 20 s on the pool) that the signal arrives while it runs
+    # SIGINT at its default in the child, whatever the test process was left with
     p = cli_subprocess(["study", "--vary", "KposMIL=1e5:3e5:20000", "--workers", "2"],
-                       start_new_session=True)
+                       start_new_session=True,
+                       preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for _ in range(200):  # the resource tracker and two workers
         if len(_children(p.pid)) >= 3:
             break
@@ -296,6 +298,16 @@ def _study_with_workers():
     # machine can stretch it beyond a second)
     time.sleep(3.0)
     return p, kids
+
+
+def _signal_masks(pid):
+    """The blocked, ignored and caught signal masks of a process (/proc), for a failure."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return "gone"
+    return " ".join(ln.replace("\t", "") for ln in lines if ln.startswith(("SigBlk", "SigIgn",
+                                                                          "SigCgt")))
 
 
 def _none_left(kids, seconds=5.0):
@@ -311,7 +323,9 @@ def test_sigterm_and_sigint_end_a_study_and_its_workers(sig, status):
     p, kids = _study_with_workers()
     # A Ctrl-C that lands while the parent spawns its workers is ignored (they inherit the
     # ignore): like a user, press it again if the study goes on.
+    seen = []
     for _ in range(5):
+        seen.append(_signal_masks(p.pid))
         os.killpg(p.pid, sig) if sig == signal.SIGINT else p.send_signal(sig)  # Ctrl-C: the group
         try:
             out, err = p.communicate(timeout=6)
@@ -321,7 +335,7 @@ def test_sigterm_and_sigint_end_a_study_and_its_workers(sig, status):
     else:  # end it, pipes closed, before failing
         os.killpg(p.pid, signal.SIGKILL)
         p.communicate()
-        pytest.fail(f"the study did not end on {sig!r}")
+        pytest.fail(f"the study did not end on {sig!r}; its signal masks then: {seen}")
     assert p.returncode == status and one_line(err), err
     assert ("interrupted" if sig == signal.SIGINT else "terminated") in err
     assert _none_left(kids) == []
