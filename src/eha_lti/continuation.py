@@ -62,10 +62,10 @@ for every tangent.  So the branch is followed through folds and along unstable o
 Along it the nodes are placed again on the current orbit when a switching has come within
 a quarter of the distance from a node it was placed at, or the mode sequence has changed
 (the tangent carried over by its period and parameter components).  Steps are refused
-below ``1e-2`` (weighted), the corrector allowed 5 iterations; where the equations are not
-smooth in the parameter (a motor at rest against a face, a switching grazing a node) or the
-branch stalls (6 points within 5 % of the largest step of ``t``: an orbit approaching one
-of infinite period), the next point is solved afresh by
+below ``1e-2`` (weighted), the corrector allowed 5 iterations; where the corrector fails
+(a switching moves across a node within a step) or the branch stalls (6 points within 5 %
+of the largest step of ``t``: for one, an orbit approaching one of infinite period), the
+next point is solved afresh by
 :func:`eha_lti.periodic.periodic_orbit` from the orbit's section state one largest step on
 (half of it if that fails), and the continuation goes on from there; a ``"mode"`` event
 says so, and :attr:`Branch.notes` counts those steps.  A start is found by
@@ -480,9 +480,8 @@ class Branch:
             "reason": self.reason, "n_harmonics": self.n_harmonics,
             "n_points": len(self.points), "wall_time": self.wall_time,
             "notes": list(self.notes),
-            "parameters": None if self.parameters is None else {
-                f.name: getattr(self.parameters, f.name)
-                for f in dataclasses.fields(self.parameters)},
+            "parameters": None if self.parameters is None else dataclasses.asdict(
+                self.parameters),
             "events": [e.as_record() for e in self.events],
             "points": [pt.as_record() for pt in self.points]})
 
@@ -787,6 +786,9 @@ class _Problem:
     #: (relative to the step): every evaluation is a corrected point
     bisections: int = 30
     fold_xtol: float = 1e-12
+    #: whether a change is only bracketed by its few halvings (the middle of the bracket
+    #: reported), not located to the tolerance
+    brackets: bool = False
     #: the shortest step along the curve before the corrector gives up there, and the
     #: corrector's iterations
     ds_min: float = _DS_MIN
@@ -1436,8 +1438,8 @@ class _Tracer:
         prev = points[-1]
         key0, key1 = self.p.mode_key(prev), self.p.mode_key(pt)
         f = self.p.axis.field
-        where = (f"between {f} = {min(prev.value, pt.value):.6g} and "
-                 f"{max(prev.value, pt.value):.6g} (a step solved afresh: not located)")
+        value, omega, amp, where = self._bracket(prev, pt)
+        where += " (a step solved afresh: not located)"
         changes = []
         if stalled is not None:
             changes.append(("mode", f"{stalled}; the branch continues from the orbit solved "
@@ -1452,12 +1454,9 @@ class _Tracer:
             changes.append(("mode", f"the mode sequence changes {where}: {key0} → {key1}",
                             str(key0), str(key1)))
         for kind, text, before, after in changes:
-            events.append(BranchEvent(
-                kind=kind, value=0.5 * (prev.value + pt.value),
-                omega=0.5 * (prev.omega + pt.omega),
-                amplitude_first_harmonic=0.5 * (prev.amplitude_first_harmonic
-                                                + pt.amplitude_first_harmonic),
-                description=text, before=before, after=after))
+            events.append(BranchEvent(kind=kind, value=value, omega=omega,
+                                      amplitude_first_harmonic=amp, description=text,
+                                      before=before, after=after))
         ys.append(y_r)
         taus.append(tau_r)
         points.append(pt)
@@ -1531,7 +1530,7 @@ class _Tracer:
                 ) -> tuple[BranchPoint, BranchPoint] | None:
         """The two points that bracket a change along the corrector's path after
         ``p.bisections`` halvings: the last one like ``before``, the first one like
-        ``after``.  None when, with many halvings, no point unlike ``before`` was met."""
+        ``after``.  None when a located change met no point unlike ``before``."""
         lo, hi = 0.0, ds
         lo_pt, hi_pt, moved = before, after, False
         for _ in range(self.p.bisections):
@@ -1549,15 +1548,21 @@ class _Tracer:
                 hi, hi_pt, moved = mid, pt, True
             if hi - lo <= 1e-9 * ds:
                 break
-        if not moved and self.p.bisections > 2:
+        if not moved and not self.p.brackets:
             return None
         return lo_pt, hi_pt
 
     def _located(self, lo: BranchPoint, hi: BranchPoint) -> tuple[float, float, float, str]:
-        """Where a bracketed change is reported: the first point past it when the bracket
-        is tight (many halvings), else the middle of the bracket, with the bracket's text."""
-        if self.p.bisections > 2:
-            return hi.value, hi.omega, hi.amplitude_first_harmonic, self.p.axis.text(hi.value)
+        """Where a change is reported: the first point past it where it is located, else
+        :meth:`_bracket`."""
+        if not self.p.brackets:
+            return (hi.value, hi.omega, hi.amplitude_first_harmonic,
+                    f"at {self.p.axis.text(hi.value)}")
+        return self._bracket(lo, hi)
+
+    def _bracket(self, lo: BranchPoint, hi: BranchPoint) -> tuple[float, float, float, str]:
+        """The middle of two points (the field's value, ω, θm's first harmonic) and the
+        words "between ... and ..."."""
         f = self.p.axis.field
         return (0.5 * (lo.value + hi.value), 0.5 * (lo.omega + hi.omega),
                 0.5 * (lo.amplitude_first_harmonic + hi.amplitude_first_harmonic),
@@ -1573,7 +1578,7 @@ class _Tracer:
         value, omega, amp, where = self._located(*bracket)
         return BranchEvent(
             kind="stability", value=value, omega=omega, amplitude_first_harmonic=amp,
-            description=(f"stability changes {_at(where)}: {_brief(before)} → {_brief(after)}"
+            description=(f"stability changes {where}: {_brief(before)} → {_brief(after)}"
                          + self.p.crossing(before, after)),
             before=before.stability, after=after.stability)
 
@@ -1588,15 +1593,11 @@ class _Tracer:
         value, omega, amp, where = self._located(lo, hi)
         return BranchEvent(
             kind="mode", value=value, omega=omega, amplitude_first_harmonic=amp,
-            description=(f"the mode sequence changes {_at(where)}: {key(lo)} → {key(hi)} "
+            description=(f"the mode sequence changes {where}: {key(lo)} → {key(hi)} "
                          f"(ω {lo.omega:.5g} → {hi.omega:.5g} rad/s, θm first harmonic "
                          f"{lo.amplitude_first_harmonic:.4g} → "
                          f"{hi.amplitude_first_harmonic:.4g} rad)"),
             before=str(key(lo)), after=str(key(hi)))
-
-
-def _at(where: str) -> str:
-    return where if where.startswith("between") else f"at {where}"
 
 
 class _FailedError(Exception):
@@ -1935,6 +1936,7 @@ class _ExactProblem(_Problem):
     method = "exact"
     tol = 1e-10
     bisections = _EXACT_BISECTIONS
+    brackets = True
     fold_xtol = _EXACT_FOLD_XTOL
     ds_min = _EXACT_DS_MIN
     max_iterations = _EXACT_CORRECTOR_ITERATIONS
@@ -2059,18 +2061,41 @@ class _ExactProblem(_Problem):
         return (f" (a real multiplier through +1 with no fold, μ = {mu.real:.4g}: a branch "
                 f"point, where other orbits branch off)")
 
+    def _point_at(self, y: np.ndarray) -> BranchPoint:
+        """:meth:`point`, the last one's if ``y`` is where it was taken."""
+        if self._last is not None and self._last[0] == y.tobytes():
+            return self._last[1]
+        return self.point(y)
+
+    def _switch(self, eq: Any, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Go on with the equations ``eq`` (new nodes, or another orbit's) from their
+        solution at ``t``: the corrected point and the Jacobian's null vector there, not
+        oriented.  Where they do not solve, the equations there were are kept and
+        :class:`_FailedError` raised."""
+        old = self.eq, self.key, self.meshes
+        try:
+            self._use(eq)
+            step = _correct(self, self.y_of(eq.unknowns, t), None, fixed_t=True)
+            if not step.ok:
+                raise _FailedError("the orbit does not solve its new equations")
+            v = np.linalg.svd(self.fresh_jacobian(step.y))[2][-1]
+        except (*_POINT_FAILURES, np.linalg.LinAlgError) as exc:
+            self._use(old[0])
+            self.key, self.meshes = old[1], old[2]
+            raise _FailedError(str(exc)) from exc
+        return step.y, v
+
     def restart(self, y: np.ndarray, tau: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, BranchPoint] | None:
-        """Where the shooting equations are not smooth in the parameter (a motor at rest
-        against a face, a switching grazing a node), a step of ``h`` in ``t`` (half of it if
-        that fails) solved afresh by :func:`~eha_lti.periodic.periodic_orbit` from this
-        orbit's section state, and the continuation resumed on that orbit's equations."""
+        """Where the corrector fails (a switching moves across a node within a step) or
+        the branch stalls, a step of ``h`` in ``t`` (half of it if that fails) solved afresh
+        by :func:`~eha_lti.periodic.periodic_orbit` from this orbit's section state, and the
+        continuation resumed on that orbit's equations."""
         from .periodic import ShootingEquations, periodic_orbit
 
         t0 = float(y[-1])
         direction = 1.0 if tau[-1] >= 0 else -1.0
-        last = self._last[1] if self._last is not None and self._last[0] == y.tobytes() \
-            else self.point(y)
+        last = self._point_at(y)
         state = np.array(list(last.extra["state"].values()))
         period = float(last.extra["period"])
         for step in (self.h, 0.5 * self.h):
@@ -2086,22 +2111,15 @@ class _ExactProblem(_Problem):
                 continue
             if not (o.found and o.residual <= 1e-9):
                 continue
-            old = self.eq, self.key, self.meshes, self.history
             try:
-                self._use(ShootingEquations(o, q1))
-                step_ok = _correct(self, self.y_of(self.eq.unknowns, t1), None, fixed_t=True)
-                if not step_ok.ok:
-                    raise _FailedError("the new orbit does not solve its equations")
-                v = np.linalg.svd(self.fresh_jacobian(step_ok.y))[2][-1]
-                pt = self.point(step_ok.y)
-            except (*_POINT_FAILURES, np.linalg.LinAlgError):
-                self._use(old[0])
-                self.key, self.meshes, self.history = old[1], old[2], old[3]
+                y1, v = self._switch(ShootingEquations(o, q1), t1)
+                pt = self.point(y1)
+            except _POINT_FAILURES:
                 continue
             self.key = _mode_key(pt)
             self.restarts += 1
             self.history = []
-            return step_ok.y, (v if v[-1] * direction >= 0 else -v), pt
+            return y1, (v if v[-1] * direction >= 0 else -v), pt
         return None
 
     def rebase(self, y: np.ndarray, tau: np.ndarray
@@ -2111,28 +2129,19 @@ class _ExactProblem(_Problem):
         the parameter, the unknowns the meshes share)."""
         x, t = y[:-1] / self.w, float(y[-1])
         q = self.q(t)
-        last = self._last if self._last is not None and self._last[0] == y.tobytes() \
-            else (b"", self.point(y))
-        pt_key = _mode_key(last[1])
+        pt_key = _mode_key(self._point_at(y))
         if pt_key == self.key and not self.eq.crowded(x, q, _EXACT_CLEARANCE):
             return None
         old_T, old_t = float(tau[self.i_T]), float(tau[-1])
-        old = self.eq, self.key, self.meshes
         try:
-            self._use(self.eq.remeshed(x, q))
-            self.key = pt_key
-            step = _correct(self, self.y_of(self.eq.unknowns, t), None, fixed_t=True)
-            if not step.ok:
-                raise _FailedError("the orbit's equations on new nodes do not solve")
-            v = np.linalg.svd(self.fresh_jacobian(step.y))[2][-1]
-        except (*_POINT_FAILURES, np.linalg.LinAlgError):  # keep the nodes there were
-            self._use(old[0])
-            self.key, self.meshes = old[1], old[2]
+            y1, v = self._switch(self.eq.remeshed(x, q), t)
+        except _FailedError:  # keep the nodes there were
             return None
+        self.key = pt_key
         dot = float(v[self.i_T] * old_T + v[-1] * old_t)
         if abs(dot) < 1e-12:
             dot = float(v[-1] * old_t)
-        return step.y, (v if dot >= 0 else -v)
+        return y1, (v if dot >= 0 else -v)
 
     def stall(self, y: np.ndarray) -> str | None:
         """Where the orbits keep changing while ``t`` stalls (the last ``_STALL_POINTS``
