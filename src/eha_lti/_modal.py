@@ -289,16 +289,22 @@ class ModalLoops:
         p = _unit_powers(m) * w ** -m.astype(float)  # s^-m = (-j)^m ω^-m
         return s, q, r, p
 
-    def _unreliable(self, value: np.ndarray, terms: np.ndarray, slopes: np.ndarray,
+    def _unreliable(self, L: np.ndarray, terms: np.ndarray, slopes: np.ndarray,
                     which: np.ndarray | int, rtol: float) -> np.ndarray:
-        """Where the rounding bound of the sum exceeds ``rtol`` of ``|L|``: ``eps`` times
-        ``(1 + κ) Σ|ρ_i/(s - λ_i)|`` (the residues' and the sum's rounding) plus
-        ``κ ‖A‖ Σ|ρ_i|/|s - λ_i|²`` (the poles', ``|δλ| <= κ eps ‖A‖``: the larger near a
-        pole at the origin), ``terms`` and ``slopes`` the two sums."""
+        """Where the rounding bound of the sum exceeds ``rtol`` of ``|L|`` (``L`` with its
+        ``D``): ``eps`` times ``(1 + κ) Σ|ρ_i/(s - λ_i)|`` (the residues' and the sum's
+        rounding) plus ``κ ‖A‖ Σ|ρ_i|/|s - λ_i|²`` (the poles', ``|δλ| <= κ eps ‖A‖``: the
+        larger near a pole at the origin), ``terms`` and ``slopes`` the two sums, which it
+        overwrites (the bound is formed in place: the long grids' sums are large)."""
         kappa = self.condition[which]
         with np.errstate(invalid="ignore"):  # κ = inf (no modal form) on zero sums: NaN, LU
-            bound = (1.0 + kappa) * terms + kappa * self.norm[which] * slopes
-        return ~(_EPS * bound <= rtol * np.abs(value + self.d[which]))
+            terms *= 1.0 + kappa
+            slopes *= kappa * self.norm[which]
+            terms += slopes
+            terms *= _EPS
+        size = np.abs(L)
+        size *= rtol
+        return ~(terms <= size)
 
     def _basis(self, k: int, w: np.ndarray) -> np.ndarray:
         """``[y/|s - λ_i|², 1/|s - λ_i|², 1/|s - λ_i|]`` of loop ``k`` at ``s = jω``, with
@@ -364,15 +370,7 @@ class ModalLoops:
                         h[part], terms[part], slopes[part] = self._sum(
                             k, self._basis(k, wp), wp, weights, m)
         h += self.d[k]
-        # the rounding bound of _unreliable, in place on the sums
-        with np.errstate(invalid="ignore"):  # κ = inf (no modal form) on zero sums: NaN, LU
-            terms *= 1.0 + self.condition[k]
-            slopes *= self.condition[k] * self.norm[k]
-            terms += slopes
-            terms *= _EPS
-        size = np.abs(h)
-        size *= rtol
-        bad = np.flatnonzero(~(terms <= size))
+        bad = np.flatnonzero(self._unreliable(h, terms, slopes, k, rtol))
         if bad.size:
             h[bad] = self._lu_loop(k).response(w[bad])
         return h
@@ -404,7 +402,7 @@ class ModalLoops:
             arq = np.abs(r) * aq
             terms, slopes = arq.sum(1) * ap, (arq * aq).sum(1) * ap
         h = value + self.d[which]
-        bad = self._unreliable(value, terms, slopes, which, rtol)
+        bad = self._unreliable(h, terms, slopes, which, rtol)
         if bad.any():
             for k in np.unique(which[bad]):
                 sel = np.flatnonzero(bad & (which == k))
@@ -463,7 +461,7 @@ class ModalLoops:
             S0, S1 = p * S0, p * (S1 - m * S0 / s)
             terms, slopes = terms * abs(p), slopes * abs(p)
         bound = (1.0 + self.condition[k]) * terms + self.condition[k] * self.norm[k] * slopes
-        if not _EPS * bound <= MODAL_RTOL * abs(S0 + self.d[k]):  # as derivatives
+        if not _EPS * bound <= MODAL_RTOL * abs(S0 + self.d[k]):  # _unreliable, on floats
             h, dh, _ = self._lu_loop(k).derivatives(np.array([omega]))
             return complex(h[0]), complex(dh[0])
         return S0 + float(self.d[k]), 1j * S1
@@ -505,7 +503,7 @@ class ModalLoops:
             else:
                 L1, L2, value = S1, S2, S0
         out = (value + self.d[which], 1j * L1, -L2)
-        bad = self._unreliable(value, terms, slopes, which, MODAL_RTOL)
+        bad = self._unreliable(out[0], terms, slopes, which, MODAL_RTOL)
         if bad.any():
             for k in np.unique(which[bad]):
                 sel = np.flatnonzero(bad & (which == k))

@@ -386,12 +386,7 @@ def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
         lo = 1e-4 * (z if z < math.inf else 1.0)
         hi = 1e3 * max(1.0, t)
         size = int(200 * math.log10(hi / lo)) + 1
-        start, stop = math.log(lo), math.log(hi)
-        g = np.arange(size, dtype=float)
-        g *= (stop - start) / (size - 1)
-        g += start
-        g[-1] = stop
-        grids.append(g)
+        grids.append(np.linspace(math.log(lo), math.log(hi), size))
         sizes.append(size)
     return np.concatenate(grids), sizes
 
