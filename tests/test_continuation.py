@@ -418,6 +418,21 @@ def test_exact_branch_turns_at_folds_and_meets_a_branch_point(mil_exact):
     values = br.values
     i_fold = [int(np.argmin(np.abs(values - f.value))) for f in folds]
     assert np.all(np.diff(values[:i_fold[0]]) > 0) and values[i_fold[0] + 1] < values[i_fold[0]]
+    # independently: at a gain between the folds the two stable sheets are two attracting
+    # orbits, each found again by periodic_orbit from its own sheet's state
+    lo, hi = sorted(f.value for f in folds)
+    mid = 0.5 * (lo + hi)
+    q = dataclasses.replace(P, KposMIL=mid)
+    sheets = [[pt for pt in br.points[:i_fold[0]] if pt.stable],
+              [pt for pt in br.points[i_fold[1] + 1:] if pt.stable]]
+    found = []
+    for sheet in sheets:
+        near = min(sheet, key=lambda pt: abs(pt.value - mid))
+        o = periodic_orbit(q, "mil", BACKLASH_ONLY,
+                           start=np.array(list(near.extra["state"].values())))
+        assert o.found and o.stable
+        found.append(o.omega)
+    assert abs(found[1] / found[0] - 1) > 1e-2  # two orbits, not one found twice
     branch_points = [e for e in br.events_of("stability") if "through +1" in e.description]
     assert branch_points
     last = br.points[-1]
