@@ -110,6 +110,30 @@ def bench(fn, repeat: int, warmup: int = 1, arg=None):
     return Timing(times), out
 
 
+def bench_paired(fa, fb, repeat: int, arg_a, arg_b, warmup: int = 1):
+    """:func:`bench` of ``fa`` and ``fb`` in turn, call by call (A B A B ...), so that a
+    drift of the machine's speed moves both alike; their timings and last results."""
+    out_a = out_b = None
+    for i in range(warmup):
+        out_a, out_b = fa(arg_a(-1 - i)), fb(arg_b(-1 - i))
+    ta, tb = [], []
+    gc.collect()
+    gc.disable()
+    try:
+        for i in range(repeat):
+            x, y = arg_a(i), arg_b(i)
+            t0 = time.perf_counter()
+            out_a = fa(x)
+            t1 = time.perf_counter()
+            out_b = fb(y)
+            t2 = time.perf_counter()
+            ta.append(t1 - t0)
+            tb.append(t2 - t1)
+    finally:
+        gc.enable()
+    return Timing(ta), Timing(tb), out_a, out_b
+
+
 @dataclass
 class Row:
     """One line of the table: eha_lti against the competent route (and the floor)."""
@@ -500,9 +524,9 @@ def case7(rows: list[Row], q: dict) -> None:
     params = [_fresh(i) for i in range(-2, n + 10)]
     values = [(p.KposMIL, p.Kinner) for p in params]
     ins = [_floor_inputs(p) for p in params]
-    t_ours, row = bench(lambda v: _points.evaluate_point(task, 0, v), repeat=n,
-                        arg=lambda i: values[i + 2])
-    t_floor, _ = bench(lambda c: _floor(c), repeat=n, arg=lambda i: ins[i + 2])
+    t_ours, t_floor, row, _ = bench_paired(
+        lambda v: _points.evaluate_point(task, 0, v), _floor, n,
+        lambda i: values[i + 2], lambda i: ins[i + 2])
     t_pc, pc = bench(_pc_point, repeat=max(3, n // 20), warmup=0, arg=lambda i: params[i + 2])
     # the same answer: every verdict (our route's against python-control's poles)
     same_v = all(_points.evaluate_point(task, 0, values[i])["verdict"]
@@ -511,10 +535,13 @@ def case7(rows: list[Row], q: dict) -> None:
     gm_pc = [pc[c][0] for c in CUTS]
     notes = [f"7: a MIL point of grid_study (evaluate_point: verdict, largest poles, the "
              f"margins of the 4 cuts) on {n} fresh parameter sets (KposMIL x Kinner, new to "
-             f"every cache).  The floor: the same arithmetic and nothing else (_floor: 5 "
+             f"every cache), timed in turn with the floor (ours, floor, ours, ...).  The "
+             f"floor: the same arithmetic and nothing else in numpy (_floor: 5 "
              f"closed-form interconnections, the eigenvalues, per cut an eigendecomposition, "
              f"the response on the 200-a-decade grid, 3 Newton evaluations of 6 crossings), "
              f"min {t_floor.min * 1e3:.2f} ms, median {t_floor.median * 1e3:.2f} ms; ours "
+             f"(the modal sums, the LU solves where they fail and the Newton iterations by "
+             f"the numba kernels of eha_lti._modal_kernel, as in every study) "
              f"min {t_ours.min * 1e3:.2f} ms, median {t_ours.median * 1e3:.2f} ms.",
              f"7: the python-control user's point (control.interconnect of the package's "
              f"blocks, control.poles, control.stability_margins(returnall=True) per cut), "
@@ -528,9 +555,9 @@ def case7(rows: list[Row], q: dict) -> None:
                     f"verdicts {'equal' if same_v else 'DIFFER'}", floor=t_floor,
                     notes=notes))
     lc = (P0.b * (1.0 + np.logspace(-8, 4, 300)), np.logspace(-2, 5.5, 1500))
-    t_lc, row_lc = bench(lambda v: _points.evaluate_point(task_lc, 0, v), repeat=n,
-                         arg=lambda i: values[i + 2])
-    t_floor_lc, _ = bench(lambda c: _floor(c, lc), repeat=n, arg=lambda i: ins[i + 2])
+    t_lc, t_floor_lc, row_lc, _ = bench_paired(
+        lambda v: _points.evaluate_point(task_lc, 0, v), lambda c: _floor(c, lc), n,
+        lambda i: values[i + 2], lambda i: ins[i + 2])
     lc_pc = (P0.b * (1.0 + np.logspace(-3, 4, 300)), np.logspace(-2, 5.5, 1500))
     t_pc_lc, pcl = bench(lambda p: _pc_point(p, lc_pc), repeat=max(2, n // 40), warmup=0,
                          arg=lambda i: params[i + 2])

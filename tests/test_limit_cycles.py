@@ -423,3 +423,20 @@ def test_refined_cycles_against_least_squares_and_the_lu_route():
             assert abs(ref.other_roots_max_real - c.other_roots_max_real) <= 1e-12 * scale
             n += 1
     assert n >= 10
+
+
+_P = EHAParameters()
+
+
+@pytest.mark.parametrize("config, p", [
+    ("mil", _P), ("mil", dataclasses.replace(_P, KposMIL=3e5)),
+    ("conventional", dataclasses.replace(_P, KposConv=4.05 * _P.KposConv))])
+def test_compiled_route_finds_the_same_cycles(config, p):
+    # a study's route (the numba kernels of the modal sums) against the numpy route
+    ref = lc.limit_cycles(p, config, n_amplitudes=300, n_omega=1500)
+    ours = lc.limit_cycles(p, config, n_amplitudes=300, n_omega=1500, compiled=True)
+    assert len(ours) == len(ref)
+    for a, b in zip(ref, ours, strict=True):
+        assert a.stable == b.stable
+        assert b.omega == pytest.approx(a.omega, rel=1e-10)
+        assert b.amplitude == pytest.approx(a.amplitude, rel=1e-10)

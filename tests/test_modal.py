@@ -21,6 +21,12 @@ VARIANTS = [{}, {"ginner": "pi"}, {"ginner": "gain"}, {"ginner": "gain", "inner_
             {"compliance": "chambers"}, {"Kinner": 0.0}, {"Kp": 0.0}, {"KB": 0.0}]
 
 
+@pytest.fixture(params=[False, True], ids=["numpy", "compiled"])
+def compiled(request):
+    """Both routes of the modal sums: numpy array expressions and the numba kernels."""
+    return request.param
+
+
 def _params(seed, variant):
     p = P
     if seed is not None:
@@ -106,14 +112,14 @@ def _exact(A, B, C, D, w):
 
 @pytest.mark.parametrize("params", [P, dataclasses.replace(P, KposMIL=5e5, Kinner=1.0),
                                     dataclasses.replace(P, ginner="gain", inner_sign=-1)])
-def test_modal_response_is_as_accurate_as_the_lu_solve(params):
+def test_modal_response_is_as_accurate_as_the_lu_solve(params, compiled):
     # Against 40 digits at 12 frequencies over each grid and the 4 where the two routes
     # differ most: the modal form is within 10x of the LU solve's own error, or within 1e-9
     # (the low-frequency pole-zero pairs make L itself ill-conditioned to about 1e-8 for both).
     for config in configs.CONFIGS:
         for cut in configs.cuts_for(config, linear=False):
             A, B, C, D = _loopmatrices.open_loop_matrices(params, config, cut, with_gain=True)
-            loop = _modal.ModalLoops([(A, B, C, D)])
+            loop = _modal.ModalLoops([(A, B, C, D)], compiled)
             w = stability._grid(loop.poles[0])
             ours = loop.response(w, np.zeros(w.size, int))
             lu = stability.frequency_response(control.ss(A, B, C, D), w)
@@ -126,7 +132,7 @@ def test_modal_response_is_as_accurate_as_the_lu_solve(params):
             assert np.all(err_ours <= np.maximum(10 * err_lu, 1e-9)), (config, cut)
 
 
-def test_deflated_form_where_the_partial_fractions_cancel():
+def test_deflated_form_where_the_partial_fractions_cancel(compiled):
     # 1/(s + 1)^5 is 1e-20 at ω = 1e4 while its residues are O(1): the plain partial-fraction
     # sum is lost in rounding there, the structural deflation (m = 4) is not.
     A = np.diag([-1.0, -2.0, -3.0, -4.0, -5.0]) + np.diag(np.ones(4), 1)
@@ -134,7 +140,7 @@ def test_deflated_form_where_the_partial_fractions_cancel():
     B[-1] = 1.0
     C = np.zeros((1, 5))
     C[0, 0] = 1.0
-    loop = _modal.ModalLoops([(A, B, C, np.zeros((1, 1)))])
+    loop = _modal.ModalLoops([(A, B, C, np.zeros((1, 1)))], compiled)
     assert loop.m.tolist() == [4]
     w = np.array([0.1, 3.0, 1e2, 1e4, 1e6])
     s = 1j * w
@@ -142,11 +148,11 @@ def test_deflated_form_where_the_partial_fractions_cancel():
     np.testing.assert_allclose(loop.response(w, np.zeros(5, int)), exact, rtol=1e-12)
 
 
-def test_cancelling_sum_falls_back_to_lu_solves():
+def test_cancelling_sum_falls_back_to_lu_solves(compiled):
     # s/((s + 1)(s + 2)) near s = 0: the residues' terms are O(1), the sum O(ω)
     A = np.array([[0.0, 1.0], [-2.0, -3.0]])
     B, C, D = np.array([[0.0], [1.0]]), np.array([[0.0, 1.0]]), np.zeros((1, 1))
-    loop = _modal.ModalLoops([(A, B, C, D)])
+    loop = _modal.ModalLoops([(A, B, C, D)], compiled)
     w = np.array([1e-9, 1e-6, 1.0])
     s = 1j * w
     np.testing.assert_allclose(loop.response(w, np.zeros(3, int)), s / ((s + 1) * (s + 2)),
@@ -156,10 +162,10 @@ def test_cancelling_sum_falls_back_to_lu_solves():
     np.testing.assert_allclose(dh, 1j * (2 - s * s) / ((s + 1) * (s + 2)) ** 2, rtol=1e-9)
 
 
-def test_defective_matrix_is_evaluated_by_lu_solves():
+def test_defective_matrix_is_evaluated_by_lu_solves(compiled):
     A = np.array([[-1.0, 1.0], [0.0, -1.0]])  # a Jordan block: 1/(s + 1)² from B = e2, C = e1
     loop = _modal.ModalLoops([(A, np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]),
-                               np.zeros((1, 1)))])
+                               np.zeros((1, 1)))], compiled)
     assert loop.condition[0] == math.inf
     w = np.array([0.5, 2.0])
     np.testing.assert_allclose(loop.response(w, np.zeros(2, int)), 1 / (1j * w + 1) ** 2,
@@ -170,31 +176,32 @@ def test_defective_matrix_is_evaluated_by_lu_solves():
     np.testing.assert_allclose(d2h, -6 / (s + 1) ** 4, rtol=1e-12)
 
 
-def test_zero_loop_without_a_modal_form_is_zero():
+def test_zero_loop_without_a_modal_form_is_zero(compiled):
     # a loop identically zero (C = 0) on a defective A: no modal form (κ = inf) and zero
     # sums; the response is the LU solve's 0, without a warning (filterwarnings = error)
     A = np.array([[-1.0, 1.0], [0.0, -1.0]])
     loop = _modal.ModalLoops([(A, np.array([[0.0], [1.0]]), np.zeros((1, 2)),
-                               np.zeros((1, 1)))])
+                               np.zeros((1, 1)))], compiled)
     assert loop.condition[0] == math.inf
     w = np.array([0.5, 2.0])
     assert np.all(loop.response(w, np.zeros(2, int)) == 0)
 
 
-def test_real_poles_are_held_as_complex():
+def test_real_poles_are_held_as_complex(compiled):
     # numpy's eig returns real arrays when every pole is real; the LU fallback of a loop
     # may put complex poles beside them
     A = np.diag([-1.0, -2.0])
-    loop = _modal.ModalLoops([(A, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)))])
+    loop = _modal.ModalLoops([(A, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)))],
+                             compiled)
     assert loop.poles.dtype == complex
     s = 1j * np.array([0.3, 3.0])
     np.testing.assert_allclose(loop.response(s.imag, np.zeros(2, int)),
                                1 / (s + 1) + 1 / (s + 2), rtol=1e-14)
 
 
-def test_derivatives_match_finite_differences():
+def test_derivatives_match_finite_differences(compiled):
     A, B, C, D = _loopmatrices.open_loop_matrices(P, "mil", "position", with_gain=True)
-    loop = _modal.ModalLoops([(A, B, C, D)])
+    loop = _modal.ModalLoops([(A, B, C, D)], compiled)
     for w0 in (3.0, 180.0, 4e4):  # below and above the switch to the deflated form
         h = 1e-5 * w0
         w = np.array([w0 - h, w0, w0 + h])
@@ -243,7 +250,7 @@ def _rel(a, b):
     return 0.0 if a == b else abs(a - b) / abs(b)
 
 
-def test_margins_equal_the_previous_route_on_a_grid():
+def test_margins_equal_the_previous_route_on_a_grid(compiled):
     # A study's rows before and after: the same verdicts, the same crossings, the margins
     # within 1e-9 relative (both routes converge to machine precision on the same function;
     # their evaluations of L differ by its conditioning, at most about 1e-8 at the lowest
@@ -253,7 +260,8 @@ def test_margins_equal_the_previous_route_on_a_grid():
     grid += [("conventional", dataclasses.replace(P, KposConv=kc, B=b))
              for kc in np.geomspace(1e3, 1e6, 4) for b in (500.0, 2000.0, 8000.0)]
     for config, p in grid:
-        table = stability.cut_margins(p, config, configs.cuts_for(config, linear=False))
+        table = stability.cut_margins(p, config, configs.cuts_for(config, linear=False),
+                                      compiled=compiled)
         poles = np.linalg.eigvals(loops.closed_loop(p, config).A)
         assert {m.verdict for m in table} == {stability.verdict(poles).verdict}
         for m in table:
@@ -273,11 +281,11 @@ def test_cut_margins_are_the_margins_of_each_cut():
         stability.cut_margins(P, "conventional", ("inner",))
 
 
-def test_stability_margin_finds_a_dip_narrower_than_the_grid():
+def test_stability_margin_finds_a_dip_narrower_than_the_grid(compiled):
     # A lightly damped open-loop resonance at 163.4 rad/s (damping 7e-2 1/s) leaves a dip of
     # |1 + L| between two grid points: the dense sample finds it (the grid alone: 0.964).
     p = dataclasses.replace(P, KposMIL=282222.22222222225, Kinner=4 / 3)
-    m = stability.margins(p, "mil", "friction")
+    [m] = stability.cut_margins(p, "mil", ("friction",), compiled=compiled)
     L = loops.open_loop_with_gain(p, "mil", "friction")
     w = np.linspace(162.9, 164.9, 200001)
     assert m.sm == pytest.approx(np.min(np.abs(1 + L(1j * w))), rel=1e-6)
@@ -324,3 +332,35 @@ def test_slope_at_is_the_vectorised_derivative():
     L, dL = small.slope_at(1e-9)
     assert abs(L - s / ((s + 1) * (s + 2))) <= 1e-12 * abs(L)
     assert abs(dL - 1j * (2 - s * s) / ((s + 1) * (s + 2)) ** 2) <= 1e-9 * abs(dL)
+
+
+def test_compiled_route_agrees_with_the_numpy_route():
+    # The numba kernels against the numpy array expressions, each evaluated independently,
+    # on every loop cut of 3 configurations at 12 parameter sets (random, the Table values,
+    # the variants): the same crossings, the margins to the rounding of the sums.
+    for seed in (None, 1, 2, 4):
+        for variant in ({}, {"ginner": "gain", "inner_sign": -1}, {"compliance": "chambers"}):
+            p = _params(seed, variant)
+            for config in configs.CONFIGS:
+                cuts = configs.cuts_for(config, linear=False)
+                ref = stability.cut_margins(p, config, cuts)
+                ours = stability.cut_margins(p, config, cuts, compiled=True)
+                for a, b in zip(ref, ours, strict=True):
+                    assert a.verdict == b.verdict
+                    assert (len(a.crossings.omega_gc), len(a.crossings.omega_pc)) == (
+                        len(b.crossings.omega_gc), len(b.crossings.omega_pc)), (config, a.cut)
+                    for name in ("gm", "pm_deg", "sm", "omega_pc", "omega_gc", "omega_sm"):
+                        x, y = getattr(a, name), getattr(b, name)
+                        assert (math.isnan(x) and math.isnan(y)) or _rel(y, x) <= 1e-11, \
+                            (seed, config, a.cut, name, x, y)
+
+
+def test_compiled_lu_solves_are_numpys():
+    # the kernel's solves (LAPACK's gesv through numba) against numpy's, on the MIL speed
+    # cut from 1e-6 rad/s (jωI - A nearly singular: its pole at the origin) to 1e6 rad/s
+    A, B, C, D = _loopmatrices.open_loop_matrices(P, "mil", "speed", with_gain=True)
+    w = np.geomspace(1e-6, 1e6, 41)
+    ours = _modal._Resolvent(A, B, C, D, compiled=True).derivatives(w)
+    ref = _modal._Resolvent(A, B, C, D).derivatives(w)
+    for x, y in zip(ours, ref, strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-11, atol=0)

@@ -166,10 +166,10 @@ def test_simulation_column():
 def test_failing_point_is_recorded(monkeypatch):
     real = stability.cut_margins
 
-    def flaky(params, config, cuts=None, Gb=1.0):
+    def flaky(params, config, cuts=None, Gb=1.0, compiled=False):
         if params.KposConv == 2e5:
             raise RuntimeError("injected failure")
-        return real(params, config, cuts, Gb)
+        return real(params, config, cuts, Gb, compiled)
 
     monkeypatch.setattr(stability, "cut_margins", flaky)
     s = grid_study(P, "conventional", {"KposConv": [5e4, 2e5, 4e5]}, cuts=["position"],

@@ -136,6 +136,10 @@ class ModalLoops:
     ----------
     systems : sequence of (A, B, C, D)
         SISO state spaces (2-D arrays), all of the same order ``n``.
+    compiled : bool
+        Evaluate the modal sums by the numba kernels of :mod:`eha_lti._modal_kernel` (numba
+        loaded on first use; a parameter study's points) instead of numpy array expressions:
+        the same sums, bound and LU solves, the additions in another order.
 
     Attributes
     ----------
@@ -166,8 +170,9 @@ class ModalLoops:
     """
 
     def __init__(self, systems: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray,
-                                               np.ndarray]]) -> None:
+                                               np.ndarray]], compiled: bool = False) -> None:
         self.K = len(systems)
+        self.compiled = bool(compiled)
         self.n = n = systems[0][0].shape[0]
         if any(s[0].shape[0] != n for s in systems):
             raise ValueError("the loops of one ModalLoops must share their order")
@@ -204,7 +209,7 @@ class ModalLoops:
         self.deflated = self.residues * lam ** self.m[:, None]
         self.switch = self._switch_frequencies()
         # loops without a usable modal form: LU solves at every frequency
-        self._lu = {k: _Resolvent(*systems[k]) for k in range(self.K)
+        self._lu = {k: _Resolvent(*systems[k], compiled=compiled) for k in range(self.K)
                     if not self.condition[k] <= MAX_EIGENVECTOR_CONDITION}
         for k in self._lu:
             self.condition[k] = math.inf
@@ -220,9 +225,9 @@ class ModalLoops:
             del _REMEMBERED[next(iter(_REMEMBERED))]
 
     @classmethod
-    def of(cls, system: System) -> ModalLoops:
-        """``ModalLoops([system])``: a remembered loop of these matrices (:meth:`remember`,
-        :meth:`loop`) or a new reduction, the same arrays either way.
+    def of(cls, system: System, compiled: bool = False) -> ModalLoops:
+        """``ModalLoops([system], compiled)``: a remembered loop of these matrices
+        (:meth:`remember`, :meth:`loop`) or a new reduction, the same arrays either way.
 
         Examples
         --------
@@ -237,19 +242,21 @@ class ModalLoops:
         True
         """
         hit = _REMEMBERED.get(_system_key(system))
-        return cls([system]) if hit is None else hit[0].loop(hit[1])
+        return cls([system], compiled) if hit is None else hit[0].loop(hit[1], compiled)
 
-    def loop(self, k: int) -> ModalLoops:
-        """Loop ``k`` alone: ``ModalLoops([systems[k]])`` from these arrays (not reduced
-        again)."""
+    def loop(self, k: int, compiled: bool | None = None) -> ModalLoops:
+        """Loop ``k`` alone: ``ModalLoops([systems[k]], compiled)`` from these arrays (not
+        reduced again; ``compiled`` None: as these loops)."""
         out = ModalLoops.__new__(ModalLoops)
         out.K, out.n, out._systems = 1, self.n, [self._systems[k]]
+        out.compiled = self.compiled if compiled is None else bool(compiled)
         out.d, out.poles, out.residues = self.d[k:k + 1], self.poles[k:k + 1], \
             self.residues[k:k + 1]
         out.deflated, out.m, out.switch = self.deflated[k:k + 1], self.m[k:k + 1], \
             self.switch[k:k + 1]
         out.condition, out.norm = self.condition[k:k + 1], self.norm[k:k + 1]
-        out._lu = {0: self._lu[k]} if k in self._lu else {}
+        out._lu = {0: self._lu[k] if self._lu[k].compiled == out.compiled else
+                   _Resolvent(*self._systems[k], compiled=out.compiled)} if k in self._lu else {}
         out._lists = {}
         return out
 
@@ -265,7 +272,7 @@ class ModalLoops:
 
     def _lu_loop(self, k: int) -> _Resolvent:
         if k not in self._lu:
-            self._lu[k] = _Resolvent(*self._systems[k])
+            self._lu[k] = _Resolvent(*self._systems[k], compiled=self.compiled)
         return self._lu[k]
 
     def _terms(self, w: np.ndarray, which: np.ndarray
@@ -350,6 +357,18 @@ class ModalLoops:
     def _loop_response(self, k: int, w: np.ndarray, rtol: float) -> np.ndarray:
         if k in self._lu and self.condition[k] == math.inf:
             return self._lu[k].response(w)
+        if self.compiled:
+            h, bad = self._kernel_response(k, w, rtol)
+        else:
+            h, bad = self._array_response(k, w, rtol)
+        if bad.size:
+            h[bad] = self._lu_loop(k).response(w[bad])
+        return h
+
+    def _array_response(self, k: int, w: np.ndarray, rtol: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """``L_k`` on the grid ``w`` by numpy (:meth:`_basis`, :meth:`_sum`) and the
+        indices where its rounding bound fails."""
         h = np.empty(w.size, complex)
         terms, slopes = np.empty(w.size), np.empty(w.size)
         high = w >= self.switch[k]
@@ -370,10 +389,22 @@ class ModalLoops:
                         h[part], terms[part], slopes[part] = self._sum(
                             k, self._basis(k, wp), wp, weights, m)
         h += self.d[k]
-        bad = np.flatnonzero(self._unreliable(h, terms, slopes, k, rtol))
-        if bad.size:
-            h[bad] = self._lu_loop(k).response(w[bad])
-        return h
+        return h, np.flatnonzero(self._unreliable(h, terms, slopes, k, rtol))
+
+    def _kernel_response(self, k: int, w: np.ndarray, rtol: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_array_response` by :func:`eha_lti._modal_kernel.grid_response`."""
+        from ._modal_kernel import grid_response
+
+        h, bad = np.empty(w.size, complex), np.empty(w.size, np.bool_)
+        kappa = float(self.condition[k])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            count = grid_response(np.ascontiguousarray(w, float), self.poles[k],
+                                  self.residues[k], self.deflated[k], int(self.m[k]),
+                                  float(self.switch[k]), float(self.d[k]),
+                                  _EPS * (1.0 + kappa), _EPS * kappa * float(self.norm[k]),
+                                  float(rtol), h, bad)
+        return h, np.flatnonzero(bad) if count else np.zeros(0, int)
 
     def response(self, omega: np.ndarray, which: np.ndarray, rtol: float = MODAL_RTOL
                  ) -> np.ndarray:
@@ -395,12 +426,16 @@ class ModalLoops:
                 sel = np.flatnonzero(which == k)
                 h[sel] = self._loop_response(int(k), w[sel], rtol)
             return h
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            _, q, r, p = self._terms(w, which)
-            value = (r * q).sum(1) * p
-            aq, ap = np.abs(q), np.abs(p)
-            arq = np.abs(r) * aq
-            terms, slopes = arq.sum(1) * ap, (arq * aq).sum(1) * ap
+        if self.compiled:
+            out, bounds = self._point_sums(w, which)
+            value, terms, slopes = out[0], bounds[0], bounds[1]
+        else:
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                _, q, r, p = self._terms(w, which)
+                value = (r * q).sum(1) * p
+                aq, ap = np.abs(q), np.abs(p)
+                arq = np.abs(r) * aq
+                terms, slopes = arq.sum(1) * ap, (arq * aq).sum(1) * ap
         h = value + self.d[which]
         bad = self._unreliable(h, terms, slopes, which, rtol)
         if bad.any():
@@ -475,6 +510,47 @@ class ModalLoops:
         if self.n == 0:
             z = np.zeros(w.shape, complex)
             return z + self.d[which], z, z
+        if self.compiled:
+            sums, bounds = self._point_sums(w, which)
+            out = (sums[0] + self.d[which], sums[1], sums[2])
+            terms, slopes = bounds[0], bounds[1]
+        else:
+            out, terms, slopes = self._derivative_sums(w, which)
+        bad = self._unreliable(out[0], terms, slopes, which, MODAL_RTOL)
+        if bad.any():
+            for k in np.unique(which[bad]):
+                sel = np.flatnonzero(bad & (which == k))
+                for o, f in zip(out, self._lu_loop(int(k)).derivatives(w[sel]), strict=True):
+                    o[sel] = f
+        return out
+
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays of the compiled kernels (:mod:`eha_lti._modal_kernel`): ``(poles,
+        residues, deflated, m, switch, d, c_terms, c_slopes, -A, B, C)``, the bound's
+        factors ``c_terms = eps (1 + κ)`` and ``c_slopes = eps κ ‖A‖`` (:meth:`_unreliable`)
+        and the loops' matrices for the LU solves, stacked (complex)."""
+        with np.errstate(invalid="ignore"):  # κ = inf and ‖A‖ = 0: NaN, an LU solve
+            c_terms, c_slopes = _EPS * (1.0 + self.condition), _EPS * self.condition * self.norm
+        minus_A = np.stack([-s[0] for s in self._systems]).astype(complex)
+        b = np.stack([s[1][:, 0] for s in self._systems]).astype(complex)
+        c = np.stack([s[2][0] for s in self._systems]).astype(complex)
+        return (self.poles, self.residues, self.deflated, self.m, self.switch, self.d,
+                c_terms, c_slopes, minus_A, b, c)
+
+    def _point_sums(self, w: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(L - D, dL/dω, d²L/dω²)`` and the bound's two sums by the compiled kernel."""
+        from ._modal_kernel import point_sums
+
+        out, bounds = np.empty((3, w.size), complex), np.empty((2, w.size))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            point_sums(w, which, self.poles, self.residues, self.deflated, self.m,
+                       self.switch, out, bounds)
+        return out, bounds
+
+    def _derivative_sums(self, w: np.ndarray, which: np.ndarray
+                         ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray,
+                                    np.ndarray]:
+        """``(L, dL/dω, d²L/dω²)`` and the bound's two sums in numpy arrays."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             s = 1j * w
             q = 1.0 / (s[:, None] - self.poles[which])
@@ -502,20 +578,15 @@ class ModalLoops:
                 slopes *= ap
             else:
                 L1, L2, value = S1, S2, S0
-        out = (value + self.d[which], 1j * L1, -L2)
-        bad = self._unreliable(out[0], terms, slopes, which, MODAL_RTOL)
-        if bad.any():
-            for k in np.unique(which[bad]):
-                sel = np.flatnonzero(bad & (which == k))
-                for o, f in zip(out, self._lu_loop(int(k)).derivatives(w[sel]), strict=True):
-                    o[sel] = f
-        return out
+        return (value + self.d[which], 1j * L1, -L2), terms, slopes
 
 
 class _Resolvent:
     """``L(jω)`` and its ω-derivatives by LU solves of ``(jωI - A)``."""
 
-    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> None:
+    def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+                 compiled: bool = False) -> None:
+        self.compiled = compiled  # the solves by :func:`eha_lti._modal_kernel.resolvent_sums`
         self.A, self.b, self.c = A, B[:, 0].astype(complex), C[0].astype(complex)
         self.d = float(D[0, 0])
         self.n = A.shape[0]
@@ -531,6 +602,13 @@ class _Resolvent:
         return self._poles
 
     def _solves(self, w: np.ndarray, k: int) -> list[np.ndarray]:
+        if self.compiled:
+            from ._modal_kernel import resolvent_sums
+
+            powers = np.empty((k, w.size), complex)
+            resolvent_sums(self._minus_A, self.b, self.c, np.ascontiguousarray(w, float),
+                           powers)
+            return list(powers)
         M = np.repeat(self._minus_A[None], w.size, axis=0)  # jωI - A
         M[:, self._diagonal, self._diagonal] += 1j * w[:, None]
         x = np.broadcast_to(self.b, (w.size, self.n))

@@ -295,7 +295,7 @@ def failed_row(task: PointTask, index: int, values: tuple, err: BaseException
 def _linear_columns(params: EHAParameters, config: str, cuts: tuple[str, ...]
                     ) -> dict[str, Any]:
     # the margins carry the verdict of the closed-loop poles (computed once)
-    table = stability.cut_margins(params, config, cuts) if cuts else ()
+    table = stability.cut_margins(params, config, cuts, compiled=True) if cuts else ()
     poles = loops.closed_loop_poles(params, config)
     if table:
         word, max_real = table[0].verdict, table[0].max_real_pole
@@ -320,7 +320,8 @@ def _limit_cycle_columns(params: EHAParameters, task: PointTask) -> dict[str, An
     if params.b == 0:  # no backlash: no backlash limit cycle
         return {"lc_count": 0, "lc_count_stable": 0}
     cycles = _limit_cycles.limit_cycles(params, task.config, complex_df=task.complex_df,
-                                        n_amplitudes=task.n_amplitudes, n_omega=task.n_omega)
+                                        n_amplitudes=task.n_amplitudes, n_omega=task.n_omega,
+                                        compiled=True)
     out: dict[str, Any] = {"lc_count": len(cycles),
                            "lc_count_stable": sum(1 for c in cycles if c.stable)}
     if cycles:

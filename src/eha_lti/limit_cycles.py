@@ -1251,8 +1251,8 @@ def cut_describing_function(params: EHAParameters, cut: str = "backlash",
 
 def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df: bool = True,
                  amplitudes: Any = None, omega: Any = None, n_amplitudes: int = 1000,
-                 n_omega: int = 2000, *, cut: str = "backlash", method: str = "auto"
-                 ) -> list[LimitCycle]:
+                 n_omega: int = 2000, *, cut: str = "backlash", method: str = "auto",
+                 compiled: bool = False) -> list[LimitCycle]:
     """Limit cycles of ``config`` at a nonlinearity's cut: ``1 + N(A)·L(jω) = 0``.
 
     At the backlash (default), ``L = -θm/θp`` (:func:`eha_lti.loops.open_loop`) and ``N``
@@ -1268,6 +1268,9 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     the load slides all the time: :mod:`eha_lti.friction` has the one with its stick phases.
     ``method``: the search of :func:`find_limit_cycles` (by default the amplitude solved
     at each frequency where the describing function allows it, as the backlash's does).
+    ``compiled``: at the backlash, ``L`` by the numba kernels of
+    :class:`eha_lti._modal.ModalLoops` (a parameter study's route; the same cycles to the
+    rounding of the sums).
 
     Returns
     -------
@@ -1306,7 +1309,8 @@ def limit_cycles(params: EHAParameters, config: str = "conventional", complex_df
     if cut == "backlash":
         system = _backlash_matrices(params, config)
         complex_df = check_bool("complex_df", complex_df)
-        loop = ModalLoops.of(system)  # the margins' reduction, where they were computed
+        # the margins' reduction, where they were computed
+        loop = ModalLoops.of(system, check_bool("compiled", compiled))
         A0, w0 = _default_grids(params, loop.poles[0], n_a, n_w)
         cycles = _search(system, loop, as_df(backlash_df_callable(params.b, complex_df)),
                          A0 if amplitudes is None else check_grid("amplitudes", amplitudes),

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._loopmatrices import check_backlash_gain, closed_loop_poles, cut_matrices
-from ._modal import GRID_RTOL, ModalLoops
+from ._modal import GRID_RTOL, MODAL_RTOL, ModalLoops
 from ._validation import UserInputError, check_number, check_real_array, json_ready
 from .configs import check_cut, cuts_for
 from .parameters import EHAParameters
@@ -396,8 +396,12 @@ def _grid(poles: np.ndarray) -> np.ndarray:
     return np.exp(_log_grid(poles))
 
 
+_NEWTON_ITERATIONS = 60  # at most, per root (:func:`_newton`)
+
+
 def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.ndarray,
-            tol: np.ndarray, flat: np.ndarray, max_iter: int = 60) -> np.ndarray:
+            tol: np.ndarray, flat: np.ndarray, max_iter: int = _NEWTON_ITERATIONS
+            ) -> np.ndarray:
     """Roots of ``fun`` in the brackets ``[lo, hi]`` (``f_lo``: the sign of ``f`` at
     ``lo``, the opposite one at ``hi``), all at once: Halley's step where ``f''`` is given,
     else Newton's, from ``x``, bisection where a step would leave the bracket.
@@ -540,8 +544,17 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
             kd == _PHASE, cos * du.imag - sin * u.imag * u.imag, np.nan))
         return f, fp, fpp
 
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_roots = _newton(fun, lo, hi, x0, f_lo, tol, kind == _SM)
+    if loops.compiled:  # the same steps, root by root, by the compiled kernel
+        from ._modal_kernel import crossing_roots
+
+        roots_of: Any = crossing_roots  # a numba dispatcher
+        *modal, minus_A, b_lu, c_lu = loops.kernel_arrays()
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            x_roots = roots_of(kind, owner, lo, hi, x0, f_lo, tol, kind == _SM, *modal,
+                               MODAL_RTOL, minus_A, b_lu, c_lu, _NEWTON_ITERATIONS, last)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_roots = _newton(fun, lo, hi, x0, f_lo, tol, kind == _SM)
     roots = np.exp(x_roots)
     # L at the roots: Taylor's from the last evaluation where the last step was below 1e-6
     # (the remainder ~|d³L/dx³| step³/6, below 1e-18), evaluated again elsewhere
@@ -582,15 +595,15 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
 
 def _margins_from(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
                   verdicts: list[ClosedLoopVerdict], config: str, cuts: list[str],
-                  Gb: float) -> list[Margins]:
+                  Gb: float, compiled: bool = False) -> list[Margins]:
     """The :class:`Margins` of the loops ``systems`` (SISO ``(A, B, C, D)``), evaluated
-    together where they share their order."""
+    together where they share their order (``compiled``: :class:`ModalLoops`'s)."""
     out: list[Margins | None] = [None] * len(systems)
     by_order: dict[int, list[int]] = {}
     for i, sys in enumerate(systems):
         by_order.setdefault(sys[0].shape[0], []).append(i)
     for members in by_order.values():
-        loops = ModalLoops([systems[i] for i in members])
+        loops = ModalLoops([systems[i] for i in members], compiled)
         loops.remember()  # a study point's limit-cycle search reuses its backlash cut's
         for k, (i, c) in enumerate(zip(members, _crossings_of(loops), strict=True)):
             out[i] = _margins_record(c, loops.poles[k], verdicts[i], config, cuts[i], Gb)
@@ -699,13 +712,16 @@ def margins(params: EHAParameters, config: str = "mil", cut: str = "backlash",
 
 
 def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
-                Gb: float = 1.0) -> tuple[Margins, ...]:
+                Gb: float = 1.0, compiled: bool = False) -> tuple[Margins, ...]:
     """:func:`margins` of several loop cuts of ``config`` at once (default: those of the
     linear analysis, :func:`eha_lti.configs.cuts_for`), in the order given.
 
     The same numbers as :func:`margins` cut by cut: the loops are evaluated together (one
     modal reduction each, every frequency grid and every Newton iteration for all of them in
     one pass), which is what a parameter study's point and ``eha-lti margins`` need.
+    ``compiled`` evaluates the modal sums by numba kernels (:class:`ModalLoops`; numba is
+    loaded on the first call): a study's route, where one point costs milliseconds; the
+    margins agree with the numpy route's to the rounding of the sums (about 1e-13).
 
     Examples
     --------
@@ -729,4 +745,5 @@ def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
             "without margins; closed_loop_poles takes any Gb >= 0)")
     v = verdict(closed_loop_poles(params, config, Gb))
     systems = cut_matrices(params, config, chosen, Gb, with_gain=True)
-    return tuple(_margins_from(systems, [v] * len(chosen), config, list(chosen), Gb))
+    return tuple(_margins_from(systems, [v] * len(chosen), config, list(chosen), Gb,
+                               compiled))
