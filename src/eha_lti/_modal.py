@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -178,6 +179,7 @@ class ModalLoops:
             raise ValueError("the loops of one ModalLoops must share their order")
         self._systems = systems
         self._lists: dict[int, tuple[list[complex], list[complex], list[complex]]] = {}
+        self._kernel: tuple[np.ndarray, ...] | None = None  # kernel_arrays, made once
         self.d = np.array([float(s[3][0, 0]) for s in systems])
         if n == 0:
             self.poles = self.residues = self.deflated = np.zeros((self.K, 0), complex)
@@ -186,10 +188,13 @@ class ModalLoops:
             self.condition = np.ones(self.K)
             self.norm = np.zeros(self.K)
             self._lu = {}
+            self._stacked: tuple[np.ndarray, ...] = (np.zeros((self.K, 0, 0)),
+                                                     np.zeros((self.K, 0)), np.zeros((self.K, 0)))
             return
         A = np.stack([s[0] for s in systems])
         b = np.stack([s[1][:, 0] for s in systems])
         c = np.stack([s[2][0] for s in systems])
+        self._stacked = (A, b, c)  # as given: kernel_arrays'
         scale = balancing(A)
         A = A * (scale[:, None, :] / scale[:, :, None])
         b, c = b / scale, c * scale
@@ -258,6 +263,8 @@ class ModalLoops:
         out._lu = {0: self._lu[k] if self._lu[k].compiled == out.compiled else
                    _Resolvent(*self._systems[k], compiled=out.compiled)} if k in self._lu else {}
         out._lists = {}
+        out._kernel = None
+        out._stacked = tuple(a[k:k + 1] for a in self._stacked)
         return out
 
     def _switch_frequencies(self) -> np.ndarray:
@@ -452,6 +459,37 @@ class ModalLoops:
         return [self._loop_response(k, np.asarray(g, float), rtol)
                 for k, g in enumerate(grids)]
 
+    def log_segments(self, starts: Sequence[float], stops: Sequence[float],
+                     sizes: Sequence[int], rtol: float = MODAL_RTOL
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """``(log ω, L)`` on one log-spaced grid per loop, concatenated: loop ``k``'s
+        ``numpy.linspace(starts[k], stops[k], sizes[k])`` in ``log ω`` (sizes >= 2), as
+        :meth:`segments` on ``exp`` of it; compiled, in one call of
+        :func:`eha_lti._modal_kernel.log_grid_response`."""
+        if not self.compiled or self.n == 0:
+            lw = np.concatenate([np.linspace(a, b, n)
+                                 for a, b, n in zip(starts, stops, sizes, strict=True)])
+            bounds = np.cumsum([0, *sizes])
+            w = np.exp(lw)
+            return lw, np.concatenate(self.segments(
+                [w[bounds[k]:bounds[k + 1]] for k in range(self.K)], rtol))
+        from ._modal_kernel import log_grid_response as kernel
+
+        log_grid_response: Any = kernel  # a numba dispatcher
+        sizes_a = np.asarray(sizes, np.int64)
+        total = int(sizes_a.sum())
+        lw, h, bad = np.empty(total), np.empty(total, complex), np.empty(total, np.bool_)
+        *modal, _, _, _ = self.kernel_arrays()
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            count = log_grid_response(np.asarray(starts, float), np.asarray(stops, float),
+                                      sizes_a, *modal, float(rtol), lw, h, bad)
+        if count:
+            which = np.repeat(np.arange(self.K), sizes_a)
+            for k in np.unique(which[bad]):
+                sel = np.flatnonzero(bad & (which == k))
+                h[sel] = self._lu_loop(int(k)).response(np.exp(lw[sel]))
+        return lw, h
+
     def slope_at(self, omega: float, k: int = 0) -> tuple[complex, complex]:
         """``(L, dL/dω)`` of loop ``k`` at one frequency ``omega`` [rad/s] (> 0): the
         numbers of :meth:`derivatives`, in scalar arithmetic (no arrays for one frequency).
@@ -528,14 +566,16 @@ class ModalLoops:
         """The arrays of the compiled kernels (:mod:`eha_lti._modal_kernel`): ``(poles,
         residues, deflated, m, switch, d, c_terms, c_slopes, -A, B, C)``, the bound's
         factors ``c_terms = eps (1 + κ)`` and ``c_slopes = eps κ ‖A‖`` (:meth:`_unreliable`)
-        and the loops' matrices for the LU solves, stacked (complex)."""
-        with np.errstate(invalid="ignore"):  # κ = inf and ‖A‖ = 0: NaN, an LU solve
-            c_terms, c_slopes = _EPS * (1.0 + self.condition), _EPS * self.condition * self.norm
-        minus_A = np.stack([-s[0] for s in self._systems]).astype(complex)
-        b = np.stack([s[1][:, 0] for s in self._systems]).astype(complex)
-        c = np.stack([s[2][0] for s in self._systems]).astype(complex)
-        return (self.poles, self.residues, self.deflated, self.m, self.switch, self.d,
-                c_terms, c_slopes, minus_A, b, c)
+        and the loops' matrices for the LU solves, stacked (complex); made once."""
+        if self._kernel is None:
+            with np.errstate(invalid="ignore"):  # κ = inf and ‖A‖ = 0: NaN, an LU solve
+                c_terms = _EPS * (1.0 + self.condition)
+                c_slopes = _EPS * self.condition * self.norm
+            A, b, c = self._stacked
+            self._kernel = (self.poles, self.residues, self.deflated, self.m, self.switch,
+                            self.d, c_terms, c_slopes, (-A).astype(complex),
+                            b.astype(complex), c.astype(complex))
+        return self._kernel
 
     def _point_sums(self, w: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(L - D, dL/dω, d²L/dω²)`` and the bound's two sums by the compiled kernel."""

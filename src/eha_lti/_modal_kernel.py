@@ -25,7 +25,8 @@ _CACHE = cache_enabled()  # before numba is imported: a writable cache folder, o
 
 from numba import njit  # noqa: E402
 
-__all__ = ["crossing_roots", "grid_response", "point_sums", "resolvent_sums"]
+__all__ = ["crossing_roots", "grid_response", "log_grid_response", "point_sums",
+           "resolvent_sums"]
 
 _jit = njit(cache=_CACHE, error_model="numpy")
 
@@ -85,6 +86,29 @@ def grid_response(w, poles, plain, deflated, m, switch, d, c_terms, c_slopes, rt
 
 
 @_jit
+def log_grid_response(starts, stops, sizes, poles, plain, deflated, m, switch, d, c_terms,
+                      c_slopes, rtol, lw, h, bad):
+    """:func:`grid_response` of each loop ``k`` on its grid ``log ω = starts[k] … stops[k]``
+    in ``sizes[k]`` points (``numpy.linspace``'s numbers: ``start + j·step``, the last
+    ``stop``), the grids concatenated in ``lw``, ``h`` and ``bad``; the loops' arrays
+    stacked ``(K, n)``, their scalars ``(K,)``.  Returns the number of frequencies whose
+    bound fails."""
+    count = 0
+    o = 0
+    for k in range(sizes.size):
+        size = sizes[k]
+        step = (stops[k] - starts[k]) / (size - 1)
+        for j in range(size):
+            lw[o + j] = j * step + starts[k]
+        lw[o + size - 1] = stops[k]
+        w = np.exp(lw[o:o + size])
+        count += grid_response(w, poles[k], plain[k], deflated[k], m[k], switch[k], d[k],
+                               c_terms[k], c_slopes[k], rtol, h[o:o + size], bad[o:o + size])
+        o += size
+    return count
+
+
+@_jit
 def _modal_at(om, k, poles, residues, deflated, m, switch):
     """``(L - D, dL/dω, d²L/dω², Σ|ρ_i/(s - λ_i)|, Σ|ρ_i|/|s - λ_i|²)`` of loop ``k`` at
     ``s = jω`` (the bound's sums times ``|s|^-m`` in the deflated form)."""
@@ -140,7 +164,10 @@ def _lu_powers(minus_A, b, c, om, M, x, out):
     """``out[t - 1] = c·R^t·b`` for ``t = 1 … out.size``, ``R = (jωI - A)⁻¹``
     (``minus_A = -A``, complex), by LAPACK's ``gesv`` (``numpy.linalg.solve`` in numba: the
     LU factorisation with partial pivoting of the numpy route, one solve per power);
-    ``M`` and ``x`` are work arrays."""
+    ``M`` and ``x`` are work arrays.  A hand-written elimination without fused
+    multiply-adds compiles faster but misses LAPACK's accuracy by up to 15x at single
+    frequencies where ``jωI - A`` is nearly singular (the MIL inner cut's lowest, against
+    40 digits): within the conditioning, but not as accurate as the numpy route."""
     n = minus_A.shape[0]
     for r in range(n):
         for q in range(n):

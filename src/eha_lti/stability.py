@@ -372,23 +372,23 @@ def _log_grid(poles: np.ndarray) -> np.ndarray:
     return np.linspace(math.log(lo), math.log(hi), int(200 * math.log10(hi / lo)) + 1)
 
 
-def _log_grids(poles: np.ndarray) -> tuple[np.ndarray, list[int]]:
-    """:func:`_log_grid` of each row of ``poles`` ``(K, n)``, concatenated, and their sizes:
-    the same numbers (``numpy.linspace``'s ``start + j·step``, its last point ``stop``)."""
+def _log_grid_bounds(poles: np.ndarray) -> tuple[list[float], list[float], list[int]]:
+    """The ends in ``log ω`` and the sizes of :func:`_log_grid` of each row of ``poles``
+    ``(K, n)``: its ``numpy.linspace(start, stop, size)``."""
     if not poles.shape[1]:
         grids = [_log_grid(p) for p in poles]
-        return np.concatenate(grids), [g.size for g in grids]
+        return [g[0] for g in grids], [g[-1] for g in grids], [g.size for g in grids]
     mag = np.abs(poles)
     top = mag.max(1)
     nz = np.where(mag > 1e-9 * np.maximum(1.0, top)[:, None], mag, np.inf).min(1)
-    grids, sizes = [], []
+    starts, stops, sizes = [], [], []
     for t, z in zip(top.tolist(), nz.tolist(), strict=True):
         lo = 1e-4 * (z if z < math.inf else 1.0)
         hi = 1e3 * max(1.0, t)
-        size = int(200 * math.log10(hi / lo)) + 1
-        grids.append(np.linspace(math.log(lo), math.log(hi), size))
-        sizes.append(size)
-    return np.concatenate(grids), sizes
+        starts.append(math.log(lo))
+        stops.append(math.log(hi))
+        sizes.append(int(200 * math.log10(hi / lo)) + 1)
+    return starts, stops, sizes
 
 
 def _grid(poles: np.ndarray) -> np.ndarray:
@@ -469,12 +469,10 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
     polynomial.
     """
     K = loops.K
-    lw, sizes = _log_grids(loops.poles)
+    starts, stops, sizes = _log_grid_bounds(loops.poles)
+    lw, h = loops.log_segments(starts, stops, sizes, rtol=GRID_RTOL)
     start = np.cumsum([0, *sizes])
-    w = np.exp(lw)
     which = np.repeat(np.arange(K), sizes)
-    h = np.concatenate(loops.segments([w[start[k]:start[k + 1]] for k in range(K)],
-                                      rtol=GRID_RTOL))
     re, im = h.real, h.imag
     mag2 = re * re + im * im  # |L|²: only its side of 1 is read on the grid
     pair = which[:-1] == which[1:]
@@ -575,7 +573,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         i_sm = idx.size + k
         refined = abs(1 + complex(values[i_sm]))
         sample = math.sqrt(min(grid_min[k], fine_min[k]))
-        w_sample = float(w[k_min[k]]) if grid_min[k] <= fine_min[k] \
+        w_sample = float(np.exp(lw[k_min[k]])) if grid_min[k] <= fine_min[k] \
             else float(math.exp(fine[k, j[k]]))
         w_sm, sm = (float(roots[i_sm]), refined) if refined < sample else (w_sample, sample)
         # A finite, real, negative L(0): the phase sits at -180° at DC.
