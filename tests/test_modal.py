@@ -336,10 +336,13 @@ def test_slope_at_is_the_vectorised_derivative():
 
 def test_compiled_route_agrees_with_the_numpy_route():
     # The numba kernels against the numpy array expressions, each evaluated independently,
-    # on every loop cut of 3 configurations at 12 parameter sets (random, the Table values,
-    # the variants): the same crossings, the margins to the rounding of the sums.
+    # on every loop cut of 3 configurations at 16 parameter sets (random, the Table values,
+    # the variants; with Ginner = Kinner = 0 the inner cut's loop is identically zero, where
+    # the kernels divide by L = 0 as numpy does): the same crossings, the margins to the
+    # rounding of the sums.
     for seed in (None, 1, 2, 4):
-        for variant in ({}, {"ginner": "gain", "inner_sign": -1}, {"compliance": "chambers"}):
+        for variant in ({}, {"ginner": "gain", "inner_sign": -1}, {"compliance": "chambers"},
+                        {"ginner": "gain", "inner_sign": -1, "Kinner": 0.0}):
             p = _params(seed, variant)
             for config in configs.CONFIGS:
                 cuts = configs.cuts_for(config, linear=False)
@@ -364,3 +367,30 @@ def test_compiled_lu_solves_are_numpys():
     ref = _modal._Resolvent(A, B, C, D).derivatives(w)
     for x, y in zip(ours, ref, strict=True):
         np.testing.assert_allclose(x, y, rtol=1e-11, atol=0)
+
+
+def test_compiled_route_agrees_on_random_parameters():
+    # 60 random parameter sets (6 fields each scaled by 0.1-10, some Ginner = gain, some
+    # gains 0) on every cut of the three configurations: the same verdicts and crossings as
+    # the numpy route, the margins within 1e-8 (the accuracy of L on the ill-conditioned
+    # ones, as between the numpy route and the LU grid: test_margins_equal_the_previous_route)
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        kw = {n: getattr(P, n) * rng.uniform(0.1, 10.0)
+              for n in rng.choice(NAMES, 6, replace=False)}
+        if rng.random() < 0.3:
+            kw.update({"ginner": "gain", "inner_sign": int(rng.choice([-1, 1]))})
+        if rng.random() < 0.15:
+            kw[str(rng.choice(["Kinner", "Kp", "KB", "KI"]))] = 0.0
+        p = dataclasses.replace(P, **kw)
+        for config in configs.CONFIGS:
+            cuts = configs.cuts_for(config, linear=False)
+            for a, b in zip(stability.cut_margins(p, config, cuts),
+                            stability.cut_margins(p, config, cuts, compiled=True), strict=True):
+                assert a.verdict == b.verdict
+                assert (len(a.crossings.omega_gc), len(a.crossings.omega_pc)) == (
+                    len(b.crossings.omega_gc), len(b.crossings.omega_pc)), (kw, config, a.cut)
+                for name in ("gm", "pm_deg", "sm"):
+                    x, y = getattr(a, name), getattr(b, name)
+                    assert (math.isnan(x) and math.isnan(y)) or _rel(y, x) <= 1e-8, \
+                        (kw, config, a.cut, name, x, y)

@@ -109,6 +109,14 @@ def log_grid_response(starts, stops, sizes, poles, plain, deflated, m, switch, d
 
 
 @_jit
+def _reciprocal(z):
+    """``1/z`` in real arithmetic: ``inf``/``nan`` parts at ``z = 0`` as numpy's (numba's
+    complex division raises there)."""
+    inv = 1.0 / (z.real * z.real + z.imag * z.imag)
+    return complex(z.real * inv, -z.imag * inv)
+
+
+@_jit
 def _modal_at(om, k, poles, residues, deflated, m, switch):
     """``(L - D, dL/dω, d²L/dω², Σ|ρ_i/(s - λ_i)|, Σ|ρ_i|/|s - λ_i|²)`` of loop ``k`` at
     ``s = jω`` (the bound's sums times ``|s|^-m`` in the deflated form)."""
@@ -120,7 +128,7 @@ def _modal_at(om, k, poles, residues, deflated, m, switch):
     terms = 0.0
     slopes = 0.0
     for i in range(poles.shape[1]):
-        q = 1.0 / (s - poles[k, i])
+        q = _reciprocal(s - poles[k, i])
         rq = (deflated[k, i] if high else residues[k, i]) * q
         rqq = rq * q
         S0 += rq
@@ -132,8 +140,9 @@ def _modal_at(om, k, poles, residues, deflated, m, switch):
     mk = m[k] if high else 0
     if mk:  # L - D = s^-m S(s): its derivatives in s, then d/dω = j d/ds
         p = (-1j) ** mk * om ** -float(mk)
-        L1 = p * (S1 - mk * S0 / s)
-        L2 = p * (S2 - 2 * mk * S1 / s + mk * (mk + 1) * S0 / (s * s))
+        inv_s = _reciprocal(s)
+        L1 = p * (S1 - mk * S0 * inv_s)
+        L2 = p * (S2 - 2 * mk * S1 * inv_s + mk * (mk + 1) * S0 * (inv_s * inv_s))
         S0 = p * S0
         ap = abs(p)
         terms *= ap
@@ -234,13 +243,13 @@ def crossing_roots(kind, owner, lo, hi, x, f_lo, tol, flat, poles, residues, def
             Lx = om * dL  # dL/d log ω
             Lxx = Lx + om * om * d2L
             last[0, j], last[1, j], last[2, j], last[3, j] = xj, L, Lx, Lxx
-            u = Lx / L  # d log L / d log ω
             absL = abs(L)
+            inv_L = _reciprocal(L)
+            u = Lx * inv_L  # d log L / d log ω
+            du = Lxx * inv_L - u * u  # d²log L/d(log ω)²
             if kind[j] == 0:
-                du = Lxx / L - u * u  # d²log L/d(log ω)²
                 f, fp, fpp = math.log(absL), u.real, du.real
             elif kind[j] == 1:
-                du = Lxx / L - u * u
                 sin, cos = L.imag / absL, L.real / absL
                 f, fp = sin, cos * u.imag
                 fpp = cos * du.imag - sin * u.imag * u.imag

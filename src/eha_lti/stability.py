@@ -717,9 +717,14 @@ def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
     The same numbers as :func:`margins` cut by cut: the loops are evaluated together (one
     modal reduction each, every frequency grid and every Newton iteration for all of them in
     one pass), which is what a parameter study's point and ``eha-lti margins`` need.
-    ``compiled`` evaluates the modal sums by numba kernels (:class:`ModalLoops`; numba is
-    loaded on the first call): a study's route, where one point costs milliseconds; the
-    margins agree with the numpy route's to the rounding of the sums (about 1e-13).
+    ``compiled`` evaluates the modal sums, the LU solves where they fail and the crossings'
+    Newton iterations by numba kernels (:mod:`eha_lti._modal_kernel`): a study's route,
+    where a point costs milliseconds.  numba is loaded on the first call (0.9 s from its
+    cache; a fresh install compiles the kernels once, 21 s on the project's 2-core
+    machine).  The margins agree with the numpy route's to the rounding of the sums: within
+    1e-11 on the Table's loops and their variants, within 1e-8 on random, partly
+    ill-conditioned ones, where ``L`` itself is no more accurate (``tests/test_modal.py``;
+    6.7e-9 the worst of 750 loops).
 
     Examples
     --------
