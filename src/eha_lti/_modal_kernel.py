@@ -1,16 +1,23 @@
 """Numba kernels of the modal sums: a study point's frequency responses, compiled.
 
-:class:`eha_lti._modal.ModalLoops` built with ``compiled=True`` evaluates its partial-fraction
-sums here instead of by numpy array expressions: the same sums (``s^-m Σ ρ_i/(s - λ_i)``,
-its ω-derivatives, and the two sums of the rounding bound), one pass over the poles and
-frequencies without temporary arrays.  The choice of form, the rounding bound's test and
-the LU solves where it fails stay in :mod:`eha_lti._modal`, shared by both routes.  The two
-routes agree to the rounding of the sums (``tests/test_modal.py``), not bit for bit: the
-order of the additions differs.
+:class:`eha_lti._modal.ModalLoops` built with ``compiled=True`` (a parameter study's route:
+:func:`eha_lti.stability.cut_margins` and :func:`eha_lti.limit_cycles.limit_cycles` with
+``compiled=True``) evaluates here what the numpy route does in array expressions: the
+partial-fraction sums on the crossing search's grids (:func:`log_grid_response`,
+:func:`grid_response`) and at single frequencies with their ω-derivatives
+(:func:`point_sums`), each with the rounding bound's two sums and its test; the LU solves
+where the bound fails (:func:`resolvent_sums`: LAPACK's ``gesv``, as numpy's); and the
+crossings' Halley/Newton iterations of :func:`eha_lti.stability._crossings_of`, root by
+root (:func:`crossing_roots`).  The choice of form, the grids, the brackets and everything
+around them stay in :mod:`eha_lti._modal` and :mod:`eha_lti.stability`, shared by both
+routes.  The routes agree to the rounding of the sums (``tests/test_modal.py``), not bit
+for bit: the order of the additions differs.
 
-Imported on first use only (a parameter study's points), so that ``eha-lti margins`` and
-importing :mod:`eha_lti.stability` do not load numba.  Private to the package; nothing here
-validates its input.
+Imported on first use only, so that ``eha-lti margins`` and importing
+:mod:`eha_lti.stability` do not load numba.  numba compiles the kernels once per install
+(21 s on the project's 2-core machine, most of it ``numpy.linalg.solve``) and loads them
+from its cache after that (:mod:`eha_lti._numba_cache`).  Private to the package; nothing
+here validates its input.
 """
 
 from __future__ import annotations
