@@ -281,14 +281,21 @@ def test_cut_margins_are_the_margins_of_each_cut():
         stability.cut_margins(P, "conventional", ("inner",))
 
 
-def test_stability_margin_finds_a_dip_narrower_than_the_grid(compiled):
+_DIP = dataclasses.replace(P, KposMIL=282222.22222222225, Kinner=4 / 3)
+
+
+@pytest.fixture(scope="module")
+def dip_minimum():
+    """The smallest |1 + L| of the dip below, on 200001 points of python-control's L."""
+    L = loops.open_loop_with_gain(_DIP, "mil", "friction")
+    return float(np.min(np.abs(1 + L(1j * np.linspace(162.9, 164.9, 200001)))))
+
+
+def test_stability_margin_finds_a_dip_narrower_than_the_grid(compiled, dip_minimum):
     # A lightly damped open-loop resonance at 163.4 rad/s (damping 7e-2 1/s) leaves a dip of
     # |1 + L| between two grid points: the dense sample finds it (the grid alone: 0.964).
-    p = dataclasses.replace(P, KposMIL=282222.22222222225, Kinner=4 / 3)
-    [m] = stability.cut_margins(p, "mil", ("friction",), compiled=compiled)
-    L = loops.open_loop_with_gain(p, "mil", "friction")
-    w = np.linspace(162.9, 164.9, 200001)
-    assert m.sm == pytest.approx(np.min(np.abs(1 + L(1j * w))), rel=1e-6)
+    [m] = stability.cut_margins(_DIP, "mil", ("friction",), compiled=compiled)
+    assert m.sm == pytest.approx(dip_minimum, rel=1e-6)
     assert m.sm < 0.75
 
 
