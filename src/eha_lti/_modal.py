@@ -179,7 +179,7 @@ class ModalLoops:
             raise ValueError("the loops of one ModalLoops must share their order")
         self._systems = systems
         self._lists: dict[int, tuple[list[complex], list[complex], list[complex]]] = {}
-        self._kernel: tuple[np.ndarray, ...] | None = None  # kernel_arrays, made once
+        self._kernel: tuple[np.ndarray, ...] | None = None  # compiled_arrays, made once
         self.d = np.array([float(s[3][0, 0]) for s in systems])
         if n == 0:
             self.poles = self.residues = self.deflated = np.zeros((self.K, 0), complex)
@@ -188,13 +188,10 @@ class ModalLoops:
             self.condition = np.ones(self.K)
             self.norm = np.zeros(self.K)
             self._lu = {}
-            self._stacked: tuple[np.ndarray, ...] = (np.zeros((self.K, 0, 0)),
-                                                     np.zeros((self.K, 0)), np.zeros((self.K, 0)))
             return
         A = np.stack([s[0] for s in systems])
         b = np.stack([s[1][:, 0] for s in systems])
         c = np.stack([s[2][0] for s in systems])
-        self._stacked = (A, b, c)  # as given: kernel_arrays'
         scale = balancing(A)
         A = A * (scale[:, None, :] / scale[:, :, None])
         b, c = b / scale, c * scale
@@ -264,7 +261,6 @@ class ModalLoops:
                    _Resolvent(*self._systems[k], compiled=out.compiled)} if k in self._lu else {}
         out._lists = {}
         out._kernel = None
-        out._stacked = tuple(a[k:k + 1] for a in self._stacked)
         return out
 
     def _switch_frequencies(self) -> np.ndarray:
@@ -404,13 +400,11 @@ class ModalLoops:
         from ._modal_kernel import grid_response
 
         h, bad = np.empty(w.size, complex), np.empty(w.size, np.bool_)
-        kappa = float(self.condition[k])
+        poles, plain, deflated, m, switch, d, c_terms, c_slopes, *_ = self.compiled_arrays()
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            count = grid_response(np.ascontiguousarray(w, float), self.poles[k],
-                                  self.residues[k], self.deflated[k], int(self.m[k]),
-                                  float(self.switch[k]), float(self.d[k]),
-                                  _EPS * (1.0 + kappa), _EPS * kappa * float(self.norm[k]),
-                                  float(rtol), h, bad)
+            count = grid_response(np.ascontiguousarray(w, float), poles[k], plain[k],
+                                  deflated[k], m[k], switch[k], d[k], c_terms[k],
+                                  c_slopes[k], float(rtol), h, bad)
         return h, np.flatnonzero(bad) if count else np.zeros(0, int)
 
     def response(self, omega: np.ndarray, which: np.ndarray, rtol: float = MODAL_RTOL
@@ -479,7 +473,7 @@ class ModalLoops:
         sizes_a = np.asarray(sizes, np.int64)
         total = int(sizes_a.sum())
         lw, h, bad = np.empty(total), np.empty(total, complex), np.empty(total, np.bool_)
-        *modal, _, _, _ = self.kernel_arrays()
+        *modal, _, _, _ = self.compiled_arrays()
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             count = log_grid_response(np.asarray(starts, float), np.asarray(stops, float),
                                       sizes_a, *modal, float(rtol), lw, h, bad)
@@ -562,7 +556,7 @@ class ModalLoops:
                     o[sel] = f
         return out
 
-    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+    def compiled_arrays(self) -> tuple[np.ndarray, ...]:
         """The arrays of the compiled kernels (:mod:`eha_lti._modal_kernel`): ``(poles,
         residues, deflated, m, switch, d, c_terms, c_slopes, -A, B, C)``, the bound's
         factors ``c_terms = eps (1 + κ)`` and ``c_slopes = eps κ ‖A‖`` (:meth:`_unreliable`)
@@ -571,10 +565,12 @@ class ModalLoops:
             with np.errstate(invalid="ignore"):  # κ = inf and ‖A‖ = 0: NaN, an LU solve
                 c_terms = _EPS * (1.0 + self.condition)
                 c_slopes = _EPS * self.condition * self.norm
-            A, b, c = self._stacked
+            n, systems = self.n, self._systems
+            minus_A = np.array([-s[0] for s in systems], complex).reshape(self.K, n, n)
+            b = np.array([s[1][:, 0] for s in systems], complex).reshape(self.K, n)
+            c = np.array([s[2][0] for s in systems], complex).reshape(self.K, n)
             self._kernel = (self.poles, self.residues, self.deflated, self.m, self.switch,
-                            self.d, c_terms, c_slopes, (-A).astype(complex),
-                            b.astype(complex), c.astype(complex))
+                            self.d, c_terms, c_slopes, minus_A, b, c)
         return self._kernel
 
     def _point_sums(self, w: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ for bit: the order of the additions differs.
 
 Imported on first use only, so that ``eha-lti margins`` and importing
 :mod:`eha_lti.stability` do not load numba.  numba compiles the kernels once per install
-(21 s on the project's 2-core machine, most of it ``numpy.linalg.solve``) and loads them
+(15.6-21.0 s on the project's 2-core machine, most of it ``numpy.linalg.solve``) and loads them
 from its cache after that (:mod:`eha_lti._numba_cache`).  Private to the package; nothing
 here validates its input.
 """
@@ -117,8 +117,8 @@ def log_grid_response(starts, stops, sizes, poles, plain, deflated, m, switch, d
 
 @_jit
 def _reciprocal(z):
-    """``1/z`` in real arithmetic: ``inf``/``nan`` parts at ``z = 0`` as numpy's (numba's
-    complex division raises there)."""
+    """``1/z`` in real arithmetic: NaN parts at ``z = 0`` (numpy: inf and NaN; numba's
+    complex division raises there), so that a zero ``L`` fails a test instead of a point."""
     inv = 1.0 / (z.real * z.real + z.imag * z.imag)
     return complex(z.real * inv, -z.imag * inv)
 

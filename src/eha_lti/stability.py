@@ -444,7 +444,7 @@ def _newton(fun: Any, lo: np.ndarray, hi: np.ndarray, x: np.ndarray, f_lo: np.nd
     return x
 
 
-_GAIN, _PHASE, _SM = 0, 1, 2
+_GAIN, _PHASE, _SM = 0, 1, 2  # the kinds of root (_modal_kernel.crossing_roots's)
 _SM_SAMPLES = 65  # the stability margin's dense sample between the grid's neighbours
 _SM_STEPS = np.linspace(0.0, 1.0, _SM_SAMPLES)  # its positions between them
 _SM_STEPS.setflags(write=False)
@@ -546,7 +546,7 @@ def _crossings_of(loops: ModalLoops) -> list[dict[str, Any]]:
         from ._modal_kernel import crossing_roots
 
         roots_of: Any = crossing_roots  # a numba dispatcher
-        *modal, minus_A, b_lu, c_lu = loops.kernel_arrays()
+        *modal, minus_A, b_lu, c_lu = loops.compiled_arrays()
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             x_roots = roots_of(kind, owner, lo, hi, x0, f_lo, tol, kind == _SM, *modal,
                                MODAL_RTOL, minus_A, b_lu, c_lu, _NEWTON_ITERATIONS, last)
@@ -719,12 +719,12 @@ def cut_margins(params: EHAParameters, config: str = "mil", cuts: Any = None,
     one pass), which is what a parameter study's point and ``eha-lti margins`` need.
     ``compiled`` evaluates the modal sums, the LU solves where they fail and the crossings'
     Newton iterations by numba kernels (:mod:`eha_lti._modal_kernel`): a study's route,
-    where a point costs milliseconds.  numba is loaded on the first call (0.9 s from its
-    cache; a fresh install compiles the kernels once, 21 s on the project's 2-core
+    where a point costs milliseconds.  numba is loaded on the first call (0.65-0.92 s from its
+    cache; a fresh install compiles the kernels once, 15.6-21.0 s on the project's 2-core
     machine).  The margins agree with the numpy route's to the rounding of the sums: within
     1e-11 on the Table's loops and their variants, within 1e-8 on random, partly
     ill-conditioned ones, where ``L`` itself is no more accurate (``tests/test_modal.py``;
-    6.7e-9 the worst of 750 loops).
+    6.7e-9 the worst on every cut of the three configurations at 250 random sets).
 
     Examples
     --------

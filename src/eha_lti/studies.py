@@ -36,8 +36,8 @@ bit-identical rows serially and on 2 workers).  Starting the default pool costs 
 few hundred linear points (``python benchmarks/estimates.py`` measures the start-up and
 the cost of a point).  The points run the compiled route of the margins and limit cycles
 (:func:`eha_lti.stability.cut_margins` with ``compiled=True``): numba compiles its kernels
-once per install (21 s on the project's 2-core machine, on the first points) and loads
-them from its cache in about 1 s per process after that.  A point whose computation
+once per install (15.6-21.0 s on the project's 2-core machine, on the first points) and loads
+them from its cache in 0.65-0.92 s per process after that.  A point whose computation
 raises is recorded with its error message (column ``error``); a task that fails as a whole
 (a crashed worker) records its error on each of its points: nothing is dropped.
 
